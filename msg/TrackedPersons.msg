@@ -1,0 +1,3 @@
+# People around the robot, as a tracker (or the simulator) reports them.
+Header header
+TrackedPerson[] persons

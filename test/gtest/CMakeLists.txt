@@ -1,0 +1,17 @@
+# One gtest executable per core library: test_<lib>.cpp links <lib>.
+include(GoogleTest)
+function(dln_gtest test_name)
+  set(src ${CMAKE_CURRENT_SOURCE_DIR}/${test_name}.cpp)
+  if(NOT EXISTS ${src})
+    return()
+  endif()
+  add_executable(${test_name} ${src})
+  target_compile_options(${test_name} PRIVATE ${DLN_WARNINGS})
+  target_link_libraries(${test_name} PRIVATE ${ARGN} GTest::gtest_main)
+  target_compile_definitions(${test_name} PRIVATE DLN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 30)
+endfunction()
+
+dln_gtest(test_scenario scenario)
+dln_gtest(test_social_force social_force)
+dln_gtest(test_sim sim)
