@@ -102,10 +102,22 @@ class ScenarioError : public std::runtime_error {
 // (mode: trinary only). The image path is relative to the YAML's folder.
 OccupancyMap loadMap(const std::string& yaml_path);
 
+// Distance (m) from p to the obstacle's footprint: a rectangle size_x by size_y rotated by
+// yaw for a box, a circle of `radius` for a cylinder. 0 when p is on or inside it.
+double distanceToObstacle(const Obstacle& obstacle, Point2D p);
+
+// The range and consistency rules of the schema (finite numbers, sizes, speeds, walking
+// people need waypoints, groups only for static people...) applied to an in-memory
+// scenario, e.g. one built by a generator. parseScenario and scenarioToYaml call it.
+// Errors name scenario.source_path (or "<scenario>") and the field as in the YAML.
+void validateScenario(const Scenario& scenario);
+
 // Parses and validates the schema (unknown or missing fields, types, ranges). Does not
 // look at the map.
 Scenario loadScenario(const std::string& path);
 Scenario parseScenario(const std::string& yaml_text, const std::string& source_name);
+// YAML text that parseScenario reads back to an equal Scenario (numbers are written with
+// the shortest exact representation). Runs validateScenario first; omits empty name/suite.
 std::string scenarioToYaml(const Scenario& scenario);
 
 // Finds the map YAML a scenario names: an existing path (absolute or relative to the

@@ -2,8 +2,10 @@
 // The caller owns time (dt per step) and randomness (an RNG passed in).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <vector>
@@ -15,65 +17,96 @@ struct Vec2 {
   double y = 0.0;
 };
 
-// All parameters of the model. Units in the names' comments; defaults from the literature
-// cited in each line (HM95 = Helbing & Molnar 1995, Phys. Rev. E 51:4282;
-// H00 = Helbing, Farkas & Vicsek 2000, Nature 407:487; M09 = Moussaid et al. 2009).
+// All parameters of the model, with units and the literature each default comes from
+// (HM95 = Helbing & Molnar 1995, Phys. Rev. E 51:4282; H00 = Helbing, Farkas & Vicsek 2000,
+// Nature 407:487). "Acceleration" below means force per unit mass (m/s^2): the model is
+// written per unit mass, as in HM95, except the H00 body force, which is divided by person_mass.
 struct Params {
+  // --- driving term: (v0 * e - v) / tau
   double relaxation_time = 0.5;         // s, tau: time to reach the desired velocity (HM95)
-  double desired_speed_mean = 1.34;     // m/s, mean of the per-person desired speed (HM95)
+  double desired_speed_mean = 1.34;     // m/s, mean of the per-person desired speed v0 (HM95)
   double desired_speed_stddev = 0.26;   // m/s (HM95)
-  double desired_speed_min = 0.6;       // m/s, clamp of the drawn speed
+  double desired_speed_min = 0.6;       // m/s, the drawn speed is clamped to [min, max]
   double desired_speed_max = 1.8;       // m/s
-  double max_speed_factor = 1.3;        // v_max = factor * desired speed (HM95)
+  double max_speed_factor = 1.3;        // speed cap v_max = factor * v0 (HM95)
+  // --- person-person: HM95 elliptical potential V0 exp(-b/sigma), b from centre to centre
   double person_radius = 0.25;          // m, body radius (shoulders) (H00: 0.25-0.35)
-  double person_repulsion_strength = 2.1;  // m^2/s^2, V0 of the person-person potential (HM95)
-  double person_repulsion_range = 0.3;     // m, sigma of the person-person potential (HM95)
-  double step_time = 2.0;               // s, Delta t: how far ahead the other's step is anticipated (HM95)
+  double person_repulsion_strength = 2.1;  // m^2/s^2, V0 (HM95)
+  double person_repulsion_range = 0.3;     // m, sigma (HM95)
+  double step_time = 2.0;               // s, Delta t: the other's step s = v * Delta t is anticipated (HM95)
+  // true: s = (v_b - v_a) * Delta t, the relative velocity ("elliptical specification II",
+  // Johansson, Helbing & Shukla 2007, Adv. Complex Syst. 10:271), so a walker also anticipates
+  // its own motion and swerves early round people standing in its way (plain HM95 lets it
+  // walk into them). false: s = v_b * Delta t, literal HM95.
+  bool relative_velocity_anticipation = true;
   double fov_half_angle = 1.745;        // rad, phi = 100 deg: half of the field of view (HM95)
-  double out_of_view_weight = 0.5;      // c: weight of forces from behind (HM95)
-  double wall_repulsion_strength = 10.0;   // m^2/s^2, U0 of the wall potential (HM95)
-  double wall_repulsion_range = 0.2;       // m, R of the wall potential (HM95)
-  double obstacle_query_radius = 2.0;   // m, obstacles farther than this are ignored
-  double robot_repulsion_strength = 4.0;   // m^2/s^2, people keep more distance from the robot than from each other
+  double out_of_view_weight = 0.5;      // c in [0, 1]: weight of forces from outside the field of view (HM95)
+  // Keep-right bias (not in the HM95 equations): a sideways push to the walker's right of
+  // side_preference * |V'(b)|, scaled by how squarely the other agent is ahead. It breaks the
+  // symmetry of exact head-on encounters, where the HM95 gradient has no sideways part
+  // (cf. the right-hand preference behind lane formation, Helbing et al. 2001,
+  // Environ. Plann. B 28:361). 0 gives plain HM95.
+  double side_preference = 0.3;         // dimensionless
+  // --- walls and obstacles: HM95 potential U0 exp(-d/R), d from the person's centre
+  double wall_repulsion_strength = 10.0;   // m^2/s^2, U0 (HM95)
+  double wall_repulsion_range = 0.2;       // m, R (HM95)
+  double obstacle_query_radius = 2.0;   // m, obstacles farther than this are ignored (force < 1e-3 m/s^2 there)
+  // --- the robot: the same elliptical potential (its velocity anticipated like a person's),
+  // but b is measured from the robot's surface to the person's body, i.e. b - robot_radius -
+  // person_radius, so people keep clear of the larger robot (own choice, not from the literature).
+  double robot_repulsion_strength = 4.0;   // m^2/s^2
   double robot_repulsion_range = 0.6;      // m
   double robot_radius = 0.45;           // m, circumscribed radius of the robot
-  double body_contact_stiffness = 1.2e5;  // kg/s^2 per kg... (H00 k = 1.2e5 kg/s^2, divided by an 80 kg mass)
-  double person_mass = 80.0;            // kg (H00)
+  // --- body contact (H00): k * overlap / mass, pushing overlapping bodies apart
+  double body_contact_stiffness = 1.2e5;  // kg/s^2, k (H00)
+  double person_mass = 80.0;            // kg, m (H00)
+  // --- numerics
+  double max_acceleration = 10.0;       // m/s^2, cap on the total force: keeps the stiff contact term and
+                                        // the near-singular ellipse gradient from blowing up at dt ~ 0.1 s
+  // --- waypoints
   double waypoint_tolerance = 0.5;      // m, a waypoint counts as reached within this distance
 };
 
 struct PersonConfig {
   Vec2 start;
-  std::vector<Vec2> waypoints;   // visited in order
-  double desired_speed = 0.0;    // m/s; <= 0 draws from N(mean, stddev) clamped to [min, max]
-  bool is_static = false;        // stands still at start (and faces facing_point if given)
+  std::vector<Vec2> waypoints;   // visited in order; required (non-empty) for a walking person
+  double desired_speed = 0.0;    // m/s; 0 draws from N(mean, stddev) clamped to [min, max]; < 0 is an error
+  bool is_static = false;        // stands still at start for ever (waypoints are ignored)
   bool loop = false;             // after the last waypoint, start over at the first
+  // Heading of a static person: it faces facing_point when given (e.g. its group's centre),
+  // else it keeps `yaw`. A walking person starts facing its first waypoint.
+  std::optional<Vec2> facing_point;
+  double yaw = 0.0;              // rad
 };
 
 struct Person {
   int id = 0;
   Vec2 position;                 // m
   Vec2 velocity;                 // m/s
-  double desired_speed = 0.0;    // m/s
+  double yaw = 0.0;              // rad, heading: direction of motion while walking faster than 0.05 m/s
+  double desired_speed = 0.0;    // m/s, v0
   bool is_static = false;
   bool loop = false;
   std::vector<Vec2> waypoints;
-  size_t next_waypoint = 0;      // index into waypoints
-  bool finished = false;         // walked its last waypoint (non-looping); then stands still
+  size_t next_waypoint = 0;      // index into waypoints of the one walked to
+  bool finished = false;         // reached its last waypoint (non-looping); then stands still for ever
 };
 
 // The robot as an agent people react to (they do not know its intent: its velocity only
-// shifts the anticipated position, like another pedestrian's).
+// shifts the anticipated position, like another pedestrian's). It is not moved by the model.
 struct RobotAgent {
   bool present = false;
-  Vec2 position;
-  Vec2 velocity;
+  Vec2 position;                 // m
+  Vec2 velocity;                 // m/s
 };
 
-// Source of obstacle geometry: for position p, report the closest point of every wall or
-// obstacle within `radius` (one point per distinct obstacle is enough).
+// Source of obstacle geometry: for position p, append to closest_points (given empty) the
+// closest point of every wall or obstacle within `radius` (one point per distinct obstacle,
+// or per wall segment). An empty std::function means no obstacles.
 using ObstacleQuery = std::function<void(const Vec2& p, double radius, std::vector<Vec2>& closest_points)>;
 
+// Bad input: walking person without waypoints, non-finite numbers, negative speed, dt <= 0,
+// inconsistent Params.
 class ConfigError : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;
@@ -81,24 +114,40 @@ class ConfigError : public std::invalid_argument {
 
 class SocialForceModel {
  public:
+  // Throws ConfigError when a parameter is non-finite or out of its range.
   explicit SocialForceModel(Params params = {});
 
-  // Adds a person, drawing its desired speed from `rng` when the config leaves it at 0.
-  // Returns its id (0, 1, 2, ... in order of addition). Throws ConfigError on bad input
-  // (walking person without waypoints, non-finite numbers).
+  // Adds a person, drawing its desired speed from `rng` when the config leaves it at 0
+  // (exactly one draw then; none otherwise). Returns its id (0, 1, 2, ... in order of addition).
+  // Throws ConfigError on bad input (walking person without waypoints, non-finite numbers,
+  // negative desired speed).
   int addPerson(const PersonConfig& config, std::mt19937_64& rng);
 
-  // Advances every walking person by dt seconds (semi-implicit Euler on the social force).
+  // Advances every walking person by dt seconds: all forces are taken from the state at the
+  // start of the step, then v += a dt (speed capped), x += v dt (semi-implicit Euler).
+  // Static and finished people do not move. Throws ConfigError (state unchanged) on dt <= 0,
+  // non-finite dt, robot state or obstacle points.
   void step(double dt, const RobotAgent& robot, const ObstacleQuery& obstacles);
 
-  // The total social force (acceleration, m/s^2) on person `index` in the current state;
-  // exposed for tests and visualisation.
+  // The acceleration (m/s^2, capped at max_acceleration) that step() would apply to person
+  // `index` in the current state; zero for static and finished people. Exposed for tests and
+  // visualisation. Throws std::out_of_range on a bad index.
   Vec2 force(size_t index, const RobotAgent& robot, const ObstacleQuery& obstacles) const;
 
   const std::vector<Person>& people() const { return people_; }
   const Params& params() const { return params_; }
 
  private:
+  // force() with a caller-provided scratch buffer for the obstacle query.
+  Vec2 computeForce(size_t index, const RobotAgent& robot, const ObstacleQuery& obstacles,
+                    std::vector<Vec2>& scratch) const;
+  Vec2 relaxationForce(const Person& p) const;
+  Vec2 peopleForce(size_t index, Vec2 desired_dir) const;
+  Vec2 robotForce(const Person& p, Vec2 desired_dir, const RobotAgent& robot) const;
+  Vec2 obstacleForce(const Person& p, const ObstacleQuery& obstacles, std::vector<Vec2>& scratch) const;
+  Vec2 desiredDirection(const Person& p) const;
+  void advanceWaypoints(Person& p) const;
+
   Params params_;
   std::vector<Person> people_;
 };

@@ -1,0 +1,317 @@
+// sim_node: runs the ROS-free simulator (src/sim) and speaks DESIGN §4's topics.
+//
+// Lockstep (default): each tick publishes clock, tf, scan, odom, tracked_persons and
+// sim/state for time t, waits for the first cmd_vel that follows (up to
+// ~lockstep_timeout wall seconds, else keeps the last command and counts a missed
+// deadline), then integrates to t + control_period. Free-running: ticks are paced by
+// the wall clock times ~rate_factor and the latest command is used.
+#include <ros/ros.h>
+#include <ros/callback_queue.h>
+#include <rosgraph_msgs/Clock.h>
+#include <geometry_msgs/Twist.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <nav_msgs/Odometry.h>
+#include <sensor_msgs/LaserScan.h>
+#include <std_srvs/Empty.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include "deep_local_nav/LoadScenario.h"
+#include "deep_local_nav/SimState.h"
+#include "deep_local_nav/TrackedPersons.h"
+#include "dln/scenario/scenario.hpp"
+#include "dln/sim/world.hpp"
+#include "sim_params.hpp"
+
+namespace {
+
+using dln::sim::Pose2;
+
+geometry_msgs::Quaternion yawQuaternion(double yaw) {
+  geometry_msgs::Quaternion q;
+  q.z = std::sin(0.5 * yaw);
+  q.w = std::cos(0.5 * yaw);
+  return q;
+}
+
+geometry_msgs::TransformStamped transform(const ros::Time& stamp, const std::string& parent,
+                                          const std::string& child, double x, double y, double z,
+                                          const geometry_msgs::Quaternion& q) {
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = stamp;
+  t.header.frame_id = parent;
+  t.child_frame_id = child;
+  t.transform.translation.x = x;
+  t.transform.translation.y = y;
+  t.transform.translation.z = z;
+  t.transform.rotation = q;
+  return t;
+}
+
+class SimNode {
+ public:
+  SimNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, dln::nodes::SimNodeParams params)
+      : nh_(nh), params_(std::move(params)) {
+    clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("clock", 10);
+    scan_pub_ = nh_.advertise<sensor_msgs::LaserScan>("scan", 10);
+    odom_pub_ = nh_.advertise<nav_msgs::Odometry>("odom", 10);
+    tf_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
+    persons_pub_ = nh_.advertise<deep_local_nav::TrackedPersons>("tracked_persons", 10);
+    state_pub_ = nh_.advertise<deep_local_nav::SimState>("sim/state", 10);
+    cmd_sub_ = nh_.subscribe("cmd_vel", 10, &SimNode::onCommand, this, ros::TransportHints().tcpNoDelay());
+    load_srv_ = nh_.advertiseService("sim/load_scenario", &SimNode::onLoadScenario, this);
+    reset_srv_ = nh_.advertiseService("sim/reset", &SimNode::onReset, this);
+    (void)pnh;
+    startEpisode(params_.scenario_path);
+    const auto& rc = params_.sim.robot;
+    static_tf_.sendTransform(transform(clockTime(), params_.base_frame, params_.laser_frame, rc.laser_x, 0.0,
+                                       rc.laser_z, yawQuaternion(0.0)));
+  }
+
+  void run() {
+    if (params_.lockstep && params_.wait_for_controller) waitForController();
+    ros::WallTime next_tick = ros::WallTime::now();
+    const double wall_period = params_.sim.control_period / params_.rate_factor;
+    while (ros::ok()) {
+      const uint64_t commands_before = commands_received_;
+      publishTick();
+      if (params_.lockstep) {
+        waitForCommand(commands_before);
+      } else {
+        next_tick += ros::WallDuration(wall_period);
+        while (ros::ok() && ros::WallTime::now() < next_tick)
+          ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(std::min(0.005, wall_period)));
+      }
+      if (!ros::ok()) break;
+      if (reload_requested_) {
+        reload_requested_ = false;
+        continue;  // new episode: publish its first tick before stepping
+      }
+      world_->setCommand(last_v_, last_w_);
+      world_->step();
+    }
+  }
+
+ private:
+  ros::Time clockTime() const {
+    return ros::Time(params_.clock_start + clock_offset_ + (world_ ? world_->time() : 0.0));
+  }
+
+  void startEpisode(const std::string& path) {
+    auto loaded = dln::nodes::loadScenarioAndMap(path, params_.map_dirs, params_.sim.robot.circumscribedRadius());
+    const double previous_end = world_ ? clock_offset_ + world_->time() + params_.sim.control_period : 0.0;
+    world_ = std::make_unique<dln::sim::World>(params_.sim, loaded.map, loaded.scenario);
+    clock_offset_ = previous_end;  // the ROS clock never goes back across episodes
+    scenario_path_ = path;
+    ++episode_;
+    missed_deadlines_ = 0;
+    last_v_ = last_w_ = 0.0;
+    ROS_INFO("sim_node: episode %u: %s (map %s, %zu obstacles, %zu people)", episode_, path.c_str(),
+             loaded.map.yaml_path.c_str(), loaded.scenario.obstacles.size(), loaded.scenario.people.size());
+  }
+
+  void onCommand(const geometry_msgs::Twist::ConstPtr& msg) {
+    ++commands_received_;
+    if (!std::isfinite(msg->linear.x) || !std::isfinite(msg->angular.z)) {
+      ROS_WARN_THROTTLE(1.0, "sim_node: ignoring cmd_vel with a non-finite value (v=%f, w=%f)", msg->linear.x,
+                        msg->angular.z);
+      return;
+    }
+    last_v_ = msg->linear.x;
+    last_w_ = msg->angular.z;
+  }
+
+  bool onLoadScenario(deep_local_nav::LoadScenario::Request& req, deep_local_nav::LoadScenario::Response& res) {
+    try {
+      startEpisode(req.path);
+      reload_requested_ = true;
+      res.ok = true;
+      res.message = "loaded " + req.path;
+    } catch (const std::exception& e) {
+      res.ok = false;
+      res.message = e.what();
+      ROS_ERROR("sim_node: %s", e.what());
+    }
+    res.episode = episode_;
+    return true;
+  }
+
+  bool onReset(std_srvs::Empty::Request&, std_srvs::Empty::Response&) {
+    startEpisode(scenario_path_);
+    reload_requested_ = true;
+    return true;
+  }
+
+  void waitForController() {
+    ROS_INFO("sim_node: lockstep: waiting for a cmd_vel publisher");
+    rosgraph_msgs::Clock clock;
+    clock.clock = clockTime();
+    while (ros::ok() && cmd_sub_.getNumPublishers() == 0) {
+      clock_pub_.publish(clock);  // lets use_sim_time nodes start up
+      ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.05));
+    }
+    // Give the controller's own subscriptions (scan, odom) a moment to connect too.
+    const ros::WallTime settle = ros::WallTime::now() + ros::WallDuration(params_.controller_settle_time);
+    while (ros::ok() && ros::WallTime::now() < settle)
+      ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.01));
+  }
+
+  void waitForCommand(uint64_t commands_before) {
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(params_.lockstep_timeout);
+    while (ros::ok() && commands_received_ == commands_before && !reload_requested_) {
+      const double left = (deadline - ros::WallTime::now()).toSec();
+      if (left <= 0.0) {
+        ++missed_deadlines_;
+        ROS_WARN_THROTTLE(5.0, "sim_node: no cmd_vel within %.2f s (missed deadlines: %u); keeping the last command",
+                          params_.lockstep_timeout, missed_deadlines_);
+        return;
+      }
+      ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(std::min(left, 0.01)));
+    }
+  }
+
+  void publishTick() {
+    const ros::Time stamp = clockTime();
+    rosgraph_msgs::Clock clock;
+    clock.clock = stamp;
+    clock_pub_.publish(clock);
+
+    const dln::sim::RobotState truth = world_->robotState();
+    const dln::sim::Odometry odom = world_->odometry();
+    const Pose2 map_to_odom = world_->mapToOdom();
+
+    tf2_msgs::TFMessage tf;
+    tf.transforms.push_back(transform(stamp, params_.map_frame, params_.odom_frame, map_to_odom.x, map_to_odom.y, 0.0,
+                                      yawQuaternion(map_to_odom.yaw)));
+    tf.transforms.push_back(transform(stamp, params_.odom_frame, params_.base_frame, odom.pose.x, odom.pose.y, 0.0,
+                                      yawQuaternion(odom.pose.yaw)));
+    tf_pub_.publish(tf);
+
+    nav_msgs::Odometry od;
+    od.header.stamp = stamp;
+    od.header.frame_id = params_.odom_frame;
+    od.child_frame_id = params_.base_frame;
+    od.pose.pose.position.x = odom.pose.x;
+    od.pose.pose.position.y = odom.pose.y;
+    od.pose.pose.orientation = yawQuaternion(odom.pose.yaw);
+    od.twist.twist.linear.x = odom.v;
+    od.twist.twist.angular.z = odom.w;
+    const double pv = std::max(1e-6, std::pow(params_.sim.odometry.linear_noise_stddev, 2));
+    const double pw = std::max(1e-6, std::pow(params_.sim.odometry.angular_noise_stddev, 2));
+    od.twist.covariance[0] = pv;
+    od.twist.covariance[35] = pw;
+    odom_pub_.publish(od);
+
+    const dln::sim::Scan scan = world_->scan();
+    sensor_msgs::LaserScan ls;
+    ls.header.stamp = stamp;
+    ls.header.frame_id = params_.laser_frame;
+    ls.angle_min = scan.angle_min;
+    ls.angle_increment = scan.angle_increment;
+    ls.angle_max = scan.angle_min + scan.angle_increment * (scan.ranges.size() - 1);
+    ls.time_increment = 0.0;
+    ls.scan_time = params_.sim.control_period;
+    ls.range_min = scan.range_min;
+    ls.range_max = scan.range_max;
+    ls.ranges = scan.ranges;
+    scan_pub_.publish(ls);
+
+    const auto people = world_->people();
+    deep_local_nav::TrackedPersons tracked;
+    tracked.header.stamp = stamp;
+    tracked.header.frame_id = params_.odom_frame;
+    deep_local_nav::SimState state;
+    state.header.stamp = stamp;
+    state.header.frame_id = params_.map_frame;
+    // map -> odom inverse, to express people in the odom frame as a tracker would.
+    const double c = std::cos(map_to_odom.yaw), s = std::sin(map_to_odom.yaw);
+    for (const auto& p : people) {
+      deep_local_nav::TrackedPerson in_map;
+      in_map.id = static_cast<uint32_t>(p.id);
+      in_map.is_static = p.is_static;
+      in_map.pose.position.x = p.x;
+      in_map.pose.position.y = p.y;
+      in_map.pose.orientation = yawQuaternion(p.yaw);
+      in_map.twist.linear.x = p.vx;
+      in_map.twist.linear.y = p.vy;
+      state.persons.push_back(in_map);
+      if (std::hypot(p.x - truth.x, p.y - truth.y) > params_.tracking_radius) continue;
+      deep_local_nav::TrackedPerson in_odom = in_map;
+      const double dx = p.x - map_to_odom.x, dy = p.y - map_to_odom.y;
+      in_odom.pose.position.x = c * dx + s * dy;
+      in_odom.pose.position.y = -s * dx + c * dy;
+      in_odom.pose.orientation = yawQuaternion(p.yaw - map_to_odom.yaw);
+      in_odom.twist.linear.x = c * p.vx + s * p.vy;
+      in_odom.twist.linear.y = -s * p.vx + c * p.vy;
+      tracked.persons.push_back(in_odom);
+    }
+    persons_pub_.publish(tracked);
+
+    state.scenario = scenario_path_;
+    state.episode = episode_;
+    state.tick = world_->tick();
+    state.robot_pose.position.x = truth.x;
+    state.robot_pose.position.y = truth.y;
+    state.robot_pose.position.z = truth.z;
+    state.robot_pose.orientation.x = truth.qx;
+    state.robot_pose.orientation.y = truth.qy;
+    state.robot_pose.orientation.z = truth.qz;
+    state.robot_pose.orientation.w = truth.qw;
+    state.robot_twist.linear.x = truth.v;
+    state.robot_twist.linear.y = truth.v_lateral;
+    state.robot_twist.angular.z = truth.w;
+    state.roll = truth.roll;
+    state.pitch = truth.pitch;
+    state.tipped = truth.tipped;
+    state.in_contact = truth.in_contact;
+    state.contact_events = truth.contact_events;
+    state.missed_deadlines = missed_deadlines_;
+    state.goal.x = world_->scenario().goal.x;
+    state.goal.y = world_->scenario().goal.y;
+    state_pub_.publish(state);
+  }
+
+  ros::NodeHandle& nh_;
+  dln::nodes::SimNodeParams params_;
+  std::unique_ptr<dln::sim::World> world_;
+  ros::Publisher clock_pub_, scan_pub_, odom_pub_, tf_pub_, persons_pub_, state_pub_;
+  ros::Subscriber cmd_sub_;
+  ros::ServiceServer load_srv_, reset_srv_;
+  tf2_ros::StaticTransformBroadcaster static_tf_;
+  std::string scenario_path_;
+  double clock_offset_ = 0.0;
+  uint32_t episode_ = 0;
+  uint32_t missed_deadlines_ = 0;
+  uint64_t commands_received_ = 0;
+  double last_v_ = 0.0, last_w_ = 0.0;
+  bool reload_requested_ = false;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "sim_node");
+  ros::NodeHandle nh;
+  ros::NodeHandle pnh("~");
+  dln::nodes::SimNodeParams params;
+  try {
+    params = dln::nodes::readSimNodeParams(pnh);
+    // Validate the scenario and its map before anything starts.
+    dln::nodes::loadScenarioAndMap(params.scenario_path, params.map_dirs, params.sim.robot.circumscribedRadius());
+  } catch (const std::exception& e) {
+    ROS_FATAL("sim_node: %s", e.what());
+    return 1;
+  }
+  try {
+    SimNode node(nh, pnh, params);
+    node.run();
+  } catch (const std::exception& e) {
+    ROS_FATAL("sim_node: %s", e.what());
+    return 1;
+  }
+  return 0;
+}

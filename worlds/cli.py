@@ -1,0 +1,113 @@
+"""Command line of the scenario tools (run through scripts/scenarios).
+
+    scenarios list
+    scenarios generate --suite E4 --split test [--out DIR] [--limit N]
+    scenarios render SCENARIO.yaml [--out FILE.png]
+"""
+import argparse
+import os
+import sys
+import time
+
+from worlds import generator
+
+PROG = "scenarios"
+
+
+def _rel(path):
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:
+        return path
+    return rel if not rel.startswith("..") else path
+
+
+def cmd_list(args):
+    s = generator.suites()
+    first = generator._suites_file()["seeds"]
+    print("%-5s %-6s %4s %4s %4s %6s %5s  %s" % ("suite", "map", "G", "SP", "MP", "train",
+                                                   "test", "seeds"))
+    for name, v in s.items():
+        seeds = []
+        for split in generator.SPLITS:
+            n = int(v[split])
+            if n:
+                f = int(first[split]["first_seed"])
+                seeds.append("%s %d-%d" % (split, f, f + n - 1))
+        print("%-5s %-6s %4d %4d %4d %6d %5d  %s" % (
+            name, v["map"], v["obstacles"], v["static_people"], v["moving_people"],
+            v["train"], v["test"], ", ".join(seeds)))
+    print("total: %d train, %d test scenarios" % (sum(v["train"] for v in s.values()),
+                                                  sum(v["test"] for v in s.values())))
+    return 0
+
+
+def cmd_generate(args):
+    names = list(generator.suites()) if args.suite == "all" else [args.suite]
+    for suite in names:
+        if suite not in generator.suites():
+            print("%s: error: unknown suite %r (known: %s, all)"
+                  % (PROG, suite, ", ".join(generator.suites())), file=sys.stderr)
+            return 1
+    for suite in names:
+        out = args.out or os.path.join(generator.GENERATED_DIR, "%s_%s" % (suite, args.split))
+        if args.out and len(names) > 1:
+            out = os.path.join(args.out, "%s_%s" % (suite, args.split))
+        seeds = generator.suite_seeds(suite, args.split)
+        if args.limit is not None:
+            seeds = seeds[:max(args.limit, 0)]
+        if not seeds:
+            print("%s %s: no scenarios (Table I lists %d)"
+                  % (suite, args.split, generator.suite_info(suite)[args.split]))
+            continue
+        t0 = time.time()
+        scns = generator.generate_suite(suite, args.split, limit=len(seeds))
+        generator.write_scenarios(scns, out)
+        print("%s %s: wrote %d scenarios (seeds %d-%d, map %s) to %s in %.1f s"
+              % (suite, args.split, len(scns), seeds[0], seeds[-1],
+                 generator.suite_info(suite)["map"], _rel(out), time.time() - t0))
+    return 0
+
+
+def cmd_render(args):
+    scn = generator.load_scenario(args.scenario)
+    from worlds import render      # matplotlib only when rendering
+    out = args.out or os.path.splitext(args.scenario)[0] + ".png"
+    d = os.path.dirname(out)
+    if d:
+        os.makedirs(d, exist_ok=True)
+    render.render_scenario(scn, out)
+    print("rendered %s -> %s" % (_rel(args.scenario), _rel(out)))
+    return 0
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog=PROG, description="Scenario suites of deep_local_nav "
+                                 "(paper Table I): list, generate, render.")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("list", help="print the suites with their counts and seeds")
+    p.set_defaults(fn=cmd_list)
+    p = sub.add_parser("generate", help="write one YAML per scenario of a suite's split")
+    p.add_argument("--suite", required=True, help="E1..E7, or all")
+    p.add_argument("--split", required=True, choices=generator.SPLITS)
+    p.add_argument("--out", help="output folder (default worlds/generated/<suite>_<split>/)")
+    p.add_argument("--limit", type=int, help="only the first N scenarios")
+    p.set_defaults(fn=cmd_generate)
+    p = sub.add_parser("render", help="draw a scenario file to a PNG")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", help="PNG to write (default: the scenario path with .png)")
+    p.set_defaults(fn=cmd_render)
+    args = ap.parse_args(argv)
+    try:
+        return args.fn(args)
+    except generator.ScenarioError as e:
+        print("%s: error: %s" % (PROG, e), file=sys.stderr)
+        return 1
+    except OSError as e:
+        print("%s: error: %s: %s" % (PROG, getattr(e, "filename", "") or "", e.strerror or e),
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

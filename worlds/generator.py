@@ -1,0 +1,917 @@
+"""Deterministic scenario generator for the suites of worlds/suites/suites.yaml (paper Table I).
+
+    generate(suite, seed)            -> scenario dict (the schema of worlds/README.md)
+    generate_suite(suite, split)     -> list of scenario dicts, split "train" or "test"
+    write_scenario(scenario, path)   /  write_scenarios(scenarios, out_dir) -> paths
+    load_scenario(path)              -> validated scenario dict (ScenarioError if bad)
+    robot_route(scenario)            -> the robot's shortest route (N x 2 array, metres)
+
+A (suite, seed) pair always gives the identical dict: the only randomness is a
+numpy.random.default_rng seeded from sha256("<suite>:<seed>"), and every number is
+rounded to 1 mm / 1 mrad before it is used in any check.
+
+Guarantees of every scenario (checked while generating and again by test_worlds.py):
+  * start and goal lie in the main free region of the map, >= 0.7 m from walls, are
+    8-20 m apart in a straight line, and the robot's shortest route is <= 40 m;
+  * the goal stays reachable from the start on the grid where walls, obstacles and
+    static people are inflated by INFLATION (0.5 m = robot radius 0.45 + 0.05 margin);
+  * obstacles: the suite's number, boxes (sides 0.5-0.75 m, height 0.5-0.75 m, any yaw)
+    or cylinders (radius 0.25-0.375 m, height 0.5-0.75 m), centres within 2 m of the
+    robot's route on the empty map, >= 1.0 m between their footprint and start/goal,
+    not touching walls or each other;
+  * static people: the suite's number, standing in groups of 1-3 (field group), the
+    group centre 0.7-2.5 m beside the route, each person >= 1.5 m from start and goal;
+  * walking people: the suite's number, each walks back and forth (loop) on a straight,
+    wall-free segment that crosses the robot's route (one end on each side), at a speed
+    drawn in 0.9-1.5 m/s; the segment keeps >= 1.5 m from the start and >= 1.0 m from
+    the goal.
+"""
+import bisect
+import functools
+import hashlib
+import math
+import os
+
+import cv2
+import numpy as np
+import yaml
+
+WORLDS_DIR = os.path.dirname(os.path.abspath(__file__))
+MAPS_DIR = os.path.join(WORLDS_DIR, "maps")
+SUITES_FILE = os.path.join(WORLDS_DIR, "suites", "suites.yaml")
+GENERATED_DIR = os.path.join(WORLDS_DIR, "generated")
+
+ROBOT_RADIUS = 0.45          # m, circumscribed radius of the robot
+INFLATION = 0.5              # m, inflation of walls/obstacles/people for reachability
+PERSON_RADIUS = 0.25         # m, footprint of a person for reachability checks
+START_WALL_CLEARANCE = 0.7   # m, start and goal distance to the nearest wall
+MIN_START_GOAL = 8.0         # m, straight line
+MAX_START_GOAL = 20.0        # m, straight line
+MAX_ROUTE_LENGTH = 40.0      # m, robot's shortest route (90 s at ~0.45 m/s)
+DETOUR_FACTOR, DETOUR_EXTRA = 1.3, 2.0   # route around obstacles <= 1.3 x empty + 2 m
+OBSTACLE_ROUTE_DIST = 2.0    # m, obstacle centres at most this far from the route
+OBSTACLE_START_GOAL = 1.0    # m, footprint to start/goal clearance
+BOX_SIDE = (0.5, 0.75)
+CYL_RADIUS = (0.25, 0.375)
+HEIGHT = (0.5, 0.75)
+GROUP_ROUTE_DIST = (0.7, 2.5)  # m, static group centre distance to the route
+PERSON_START_GOAL = 1.5      # m, static people to start and goal
+WALK_START_DIST = 1.5        # m, walking segment to the robot's start
+WALK_GOAL_DIST = 1.0         # m, walking segment to the goal
+WALK_CLEARANCE = 0.35        # m, walking segment to walls and obstacles
+WALK_STATIC_DIST = 0.8       # m, walking segment to static people (centres)
+WALK_HALF = (1.5, 5.0)       # m, each end of a walking segment from the crossing point
+WALK_SPEED = (0.9, 1.5)      # m/s
+TIME_LIMIT = 90.0            # s
+SPLITS = ("train", "test")
+
+SCENARIO_KEYS = ("name", "suite", "map", "seed", "time_limit", "start", "goal",
+                 "obstacles", "people")
+REQUIRED_KEYS = ("map", "seed", "start", "goal")
+
+
+class ScenarioError(Exception):
+    """A bad scenario file or dict; str() is one line naming the file."""
+
+
+# ----------------------------------------------------------------------------- suites
+
+@functools.lru_cache(maxsize=None)
+def _suites_file():
+    with open(SUITES_FILE) as f:
+        return yaml.safe_load(f)
+
+
+def suites():
+    """{name: {map, obstacles, static_people, moving_people, train, test}} in file order."""
+    return {k: dict(v) for k, v in _suites_file()["suites"].items()}
+
+
+def suite_info(suite):
+    s = suites()
+    if suite not in s:
+        raise KeyError("unknown suite %r (known: %s)" % (suite, ", ".join(s)))
+    return s[suite]
+
+
+def suite_seeds(suite, split):
+    """The seeds of a split of a suite: first_seed + i, i < count."""
+    if split not in SPLITS:
+        raise KeyError("unknown split %r (train or test)" % split)
+    first = int(_suites_file()["seeds"][split]["first_seed"])
+    return [first + i for i in range(int(suite_info(suite)[split]))]
+
+
+def scenario_name(suite, split, index):
+    return "%s_%s_%05d" % (suite, split, index)
+
+
+# ----------------------------------------------------------------------------- maps
+
+class GridMap:
+    """A map_server map as a grid: occ[iy, ix] with iy = 0 at the bottom (lowest y)."""
+
+    def __init__(self, yaml_path):
+        with open(yaml_path) as f:
+            meta = yaml.safe_load(f)
+        self.name = os.path.splitext(os.path.basename(yaml_path))[0]
+        self.yaml_path = yaml_path
+        self.res = float(meta["resolution"])
+        self.origin = (float(meta["origin"][0]), float(meta["origin"][1]))
+        img_path = os.path.join(os.path.dirname(yaml_path), meta["image"])
+        img = cv2.imread(img_path, cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise ScenarioError("%s: cannot read map image %s" % (yaml_path, img_path))
+        if img.ndim == 3:
+            img = img[:, :, :3].mean(axis=2)
+        p = (255.0 - img.astype(np.float64)) / 255.0
+        if int(meta.get("negate", 0)):
+            p = 1.0 - p
+        free = p < float(meta["free_thresh"])
+        self.image = img
+        self.free = np.flipud(free).copy()          # unknown and occupied are not free
+        self.occ = ~self.free
+        self.h, self.w = self.free.shape
+        self.width_m, self.height_m = self.w * self.res, self.h * self.res
+        # clearance: distance (m) from a cell centre to the nearest non-free cell's edge
+        d = cv2.distanceTransform(self.free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        self.clearance = np.maximum(d - 0.5, 0.0) * self.res
+        self.robot_free = self.clearance >= INFLATION
+        n, labels = cv2.connectedComponents(self.robot_free.astype(np.uint8), connectivity=4)
+        counts = np.bincount(labels.ravel(), minlength=n)
+        counts[0] = 0
+        self.main = labels == int(np.argmax(counts))
+        cand = self.main & (self.clearance >= START_WALL_CLEARANCE)
+        iy, ix = np.nonzero(cand)
+        self.candidates = np.stack([ix, iy], axis=1)   # cells where start/goal may be
+
+    def cell(self, x, y):
+        return (int(math.floor((x - self.origin[0]) / self.res)),
+                int(math.floor((y - self.origin[1]) / self.res)))
+
+    def cells(self, pts):
+        pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        ix = np.floor((pts[:, 0] - self.origin[0]) / self.res).astype(np.int64)
+        iy = np.floor((pts[:, 1] - self.origin[1]) / self.res).astype(np.int64)
+        np.minimum(np.maximum(ix, 0, out=ix), self.w - 1, out=ix)
+        np.minimum(np.maximum(iy, 0, out=iy), self.h - 1, out=iy)
+        return ix, iy
+
+    def center(self, ix, iy):
+        return (self.origin[0] + (ix + 0.5) * self.res, self.origin[1] + (iy + 0.5) * self.res)
+
+    def inside(self, x, y):
+        ix, iy = self.cell(x, y)
+        return 0 <= ix < self.w and 0 <= iy < self.h
+
+    def clearance_at(self, pts):
+        ix, iy = self.cells(pts)
+        return self.clearance[iy, ix]
+
+    def cell_centers(self, x0, y0, x1, y1):
+        """Index window and cell-centre coordinates covering [x0, x1] x [y0, y1]."""
+        ix0, iy0 = self.cell(x0, y0)
+        ix1, iy1 = self.cell(x1, y1)
+        ix0, iy0 = max(ix0, 0), max(iy0, 0)
+        ix1, iy1 = min(ix1, self.w - 1), min(iy1, self.h - 1)
+        xs = self.origin[0] + (np.arange(ix0, ix1 + 1) + 0.5) * self.res
+        ys = self.origin[1] + (np.arange(iy0, iy1 + 1) + 0.5) * self.res
+        return (slice(iy0, iy1 + 1), slice(ix0, ix1 + 1)), xs, ys
+
+
+@functools.lru_cache(maxsize=None)
+def load_map(name):
+    path = name if name.endswith(".yaml") else os.path.join(MAPS_DIR, name + ".yaml")
+    if not os.path.isfile(path):
+        raise ScenarioError("%s: map not found" % path)
+    return GridMap(path)
+
+
+# ----------------------------------------------------------------------------- geometry
+
+def obstacle_circumradius(obs):
+    if obs["type"] == "box":
+        return 0.5 * math.hypot(obs["size"][0], obs["size"][1])
+    return obs["radius"]
+
+
+def obstacle_distance(obs, pts):
+    """Distance (m) from points to an obstacle's footprint (0 inside)."""
+    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    dx = pts[:, 0] - obs["center"][0]
+    dy = pts[:, 1] - obs["center"][1]
+    if obs["type"] == "cylinder":
+        return np.maximum(np.hypot(dx, dy) - obs["radius"], 0.0)
+    c, s = math.cos(obs["yaw"]), math.sin(obs["yaw"])
+    u = np.abs(c * dx + s * dy) - obs["size"][0] / 2
+    v = np.abs(-s * dx + c * dy) - obs["size"][1] / 2
+    return np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0))
+
+
+def _mark_obstacle(grid, blocked, obs, pad):
+    """Sets cells of `blocked` whose centre is within pad of the obstacle's footprint.
+    Returns True when the marked blob touches (within 2 cells) cells that were blocked
+    before, i.e. when it may have split the free space."""
+    margin = 2.0 * grid.res
+    r = obstacle_circumradius(obs) + pad + margin
+    cx, cy = obs["center"]
+    win, xs, ys = grid.cell_centers(cx - r, cy - r, cx + r, cy + r)
+    xx, yy = np.meshgrid(xs, ys)
+    d = obstacle_distance(obs, np.stack([xx.ravel(), yy.ravel()], axis=1)).reshape(xx.shape)
+    touches = bool((blocked[win] & (d <= pad + margin)).any()) or _at_border(grid, win)
+    blocked[win] |= d <= pad
+    return touches
+
+
+def _at_border(grid, win):
+    return win[0].start == 0 or win[1].start == 0 or win[0].stop >= grid.h or \
+        win[1].stop >= grid.w
+
+
+def _mark_disc(grid, blocked, center, radius):
+    """As _mark_obstacle, for a disc."""
+    cx, cy = center
+    R = radius + 2.0 * grid.res
+    win, xs, ys = grid.cell_centers(cx - R, cy - R, cx + R, cy + R)
+    xx, yy = np.meshgrid(xs, ys)
+    d2 = (xx - cx) ** 2 + (yy - cy) ** 2
+    touches = bool((blocked[win] & (d2 <= R * R)).any()) or _at_border(grid, win)
+    blocked[win] |= d2 <= radius * radius
+    return touches
+
+
+def robot_free_mask(grid, obstacles=(), static_people=()):
+    """Cells where the robot's centre may be: static map, obstacles and standing people
+    inflated by INFLATION."""
+    blocked = ~grid.robot_free
+    for obs in obstacles:
+        _mark_obstacle(grid, blocked, obs, INFLATION)
+    for p in static_people:
+        _mark_disc(grid, blocked, p, PERSON_RADIUS + INFLATION)
+    return ~blocked
+
+
+def connected(free, a_cell, b_cell):
+    """4-connected path between two cells inside `free`?"""
+    (ax, ay), (bx, by) = a_cell, b_cell
+    if not (free[ay, ax] and free[by, bx]):
+        return False
+    _, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
+    return labels[ay, ax] == labels[by, bx]
+
+
+def _wavefront(free, s, g):
+    """Chessboard-distance wavefront on `free` from cell s until cell g; None if unreachable."""
+    h, w = free.shape
+    dist = np.full((h, w), -1, dtype=np.int32)
+    free_u8 = free.astype(np.uint8)
+    front = np.zeros((h, w), dtype=np.uint8)
+    front[s[1], s[0]] = 1
+    dist[s[1], s[0]] = 0
+    unvisited = free_u8.copy()
+    unvisited[s[1], s[0]] = 0
+    kernel = np.ones((3, 3), np.uint8)
+    step = 0
+    while True:
+        step += 1
+        front = cv2.dilate(front, kernel)
+        front &= unvisited
+        if not front.any():
+            return None
+        unvisited &= 1 - front
+        dist[front.astype(bool)] = step
+        if dist[g[1], g[0]] >= 0:
+            return dist
+
+
+def _descend(dist, s, g):
+    """Cells from s to g along the wavefront values (a shortest 8-connected path)."""
+    h, w = dist.shape
+    d = dist.tolist()
+    path = [g]
+    x, y = g
+    sx, sy = s
+    while (x, y) != (sx, sy):
+        v = d[y][x] - 1
+        best = None
+        for dy in (-1, 0, 1):
+            ny = y + dy
+            if not 0 <= ny < h:
+                continue
+            row = d[ny]
+            for dx in (-1, 0, 1):
+                nx = x + dx
+                if 0 <= nx < w and row[nx] == v and (dx or dy):
+                    k = (nx - sx) ** 2 + (ny - sy) ** 2
+                    if best is None or k < best[0]:
+                        best = (k, nx, ny)
+        x, y = best[1], best[2]
+        path.append((x, y))
+    path.reverse()
+    return path
+
+
+def segment_points(a, b, step):
+    """Points from a to b (inclusive) at most `step` apart, an (n, 2) array."""
+    n = max(2, int(math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step)) + 1)
+    t = np.arange(n, dtype=np.float64)[:, None] / (n - 1)
+    return np.asarray(a, dtype=np.float64)[None, :] * (1 - t) + \
+        np.asarray(b, dtype=np.float64)[None, :] * t
+
+
+def _segment_free(grid, free, a, b):
+    ix, iy = grid.cells(segment_points(a, b, 0.5 * grid.res))
+    return bool(free[iy, ix].all())
+
+
+def _corners(cells):
+    """Drops the cells of a grid path that lie on a straight run (keeps the turns)."""
+    if len(cells) < 3:
+        return list(cells)
+    out = [cells[0]]
+    for i in range(1, len(cells) - 1):
+        d0 = (cells[i][0] - cells[i - 1][0], cells[i][1] - cells[i - 1][1])
+        d1 = (cells[i + 1][0] - cells[i][0], cells[i + 1][1] - cells[i][1])
+        if d0 != d1:
+            out.append(cells[i])
+    out.append(cells[-1])
+    return out
+
+
+def _string_pull(grid, free, pts):
+    """Shortcutting of a polyline while segments stay inside `free`: from each kept
+    point, the farthest later point it sees (doubling, then bisection)."""
+    out = [pts[0]]
+    i, n = 0, len(pts)
+    while i < n - 1:
+        lo, step = i + 1, 1               # pts[lo] is accepted (neighbours always are)
+        while lo + step < n and _segment_free(grid, free, pts[i], pts[lo + step]):
+            lo += step
+            step *= 2
+        hi = min(lo + step, n)            # first index known (or assumed) not visible
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if _segment_free(grid, free, pts[i], pts[mid]):
+                lo = mid
+            else:
+                hi = mid
+        out.append(pts[lo])
+        i = lo
+    return out
+
+
+ROUTE_COARSE = 4      # the route search runs on cells of ROUTE_COARSE x ROUTE_COARSE cells
+
+
+def shortest_route(grid, free, start, goal):
+    """Near-shortest route (N x 2 array, metres) from start to goal inside `free`;
+    None when unreachable (4-connected on the fine grid). The search is a chessboard
+    wavefront on blocks of ROUTE_COARSE^2 cells (a block is passable when any of its
+    cells is; inflated walls are >= 20 cells thick, so no wall is skipped); each block of
+    the path is replaced by its cell farthest from anything blocked, and the polyline is
+    string-pulled on the fine grid."""
+    s, g = grid.cell(*start), grid.cell(*goal)
+    if not connected(free, s, g):
+        return None
+    if _segment_free(grid, free, start, goal):
+        return np.asarray([start, goal], dtype=np.float64)
+    f = ROUTE_COARSE
+    hf, wf = -(-grid.h // f), -(-grid.w // f)
+    padded = np.zeros((hf * f, wf * f), dtype=np.uint8)
+    padded[:grid.h, :grid.w] = free
+    dt = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
+    blocks = dt.reshape(hf, f, wf, f).transpose(0, 2, 1, 3).reshape(hf, wf, f * f)
+    coarse = blocks.max(axis=2) > 0
+    best = blocks.argmax(axis=2)
+    cs, cg = (s[0] // f, s[1] // f), (g[0] // f, g[1] // f)
+    dist = _wavefront(coarse, cs, cg)
+    if dist is None:    # cannot happen after connected(); be safe anyway
+        return None
+    pts = []
+    for cx, cy in _descend(dist, cs, cg)[1:-1]:
+        k = int(best[cy, cx])
+        pts.append(grid.center(cx * f + k % f, cy * f + k // f))
+    pts = [tuple(start)] + pts + [tuple(goal)]
+    return np.asarray(_string_pull(grid, free, pts), dtype=np.float64)
+
+
+def polyline_length(p):
+    p = np.asarray(p, dtype=np.float64)
+    return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
+
+
+class RouteSampler:
+    """Points and directions along a polyline by arc length."""
+
+    def __init__(self, p):
+        self.p = np.asarray(p, dtype=np.float64)
+        seg = np.diff(self.p, axis=0)
+        lens = np.hypot(seg[:, 0], seg[:, 1])
+        keep = lens > 0
+        self.a, self.seg, self.lens = self.p[:-1][keep], seg[keep], lens[keep]
+        self.cum = np.concatenate([[0.0], np.cumsum(self.lens)]).tolist()
+        self.length = self.cum[-1]
+
+    def at(self, s):
+        k = min(max(bisect.bisect_right(self.cum, s) - 1, 0), len(self.lens) - 1)
+        t = (s - self.cum[k]) / self.lens[k]
+        return self.a[k] + t * self.seg[k], self.seg[k] / self.lens[k]
+
+
+def point_along(p, s):
+    """Point at arc length s of polyline p and the unit direction there."""
+    return RouteSampler(p).at(s)
+
+
+def polyline_distance(p, pts):
+    """Distance from each of pts to polyline p."""
+    p = np.asarray(p, dtype=np.float64)
+    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    a, b = p[:-1], p[1:]
+    ab = b - a
+    L2 = np.maximum((ab ** 2).sum(axis=1), 1e-12)
+    ap = pts[:, None, :] - a[None, :, :]
+    t = np.clip((ap * ab[None]).sum(axis=2) / L2[None], 0.0, 1.0)
+    proj = a[None] + t[..., None] * ab[None]
+    return np.hypot(*(pts[:, None, :] - proj).transpose(2, 0, 1)).min(axis=1)
+
+
+def segment_distance(a, b, pts):
+    return polyline_distance([a, b], pts)
+
+
+def _cross(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def segments_intersect(p1, p2, q1, q2, tol=1e-3):
+    """Do segments p1p2 and q1q2 intersect (or come within tol of each other)?"""
+    d1, d2 = _cross(q1, q2, p1), _cross(q1, q2, p2)
+    d3, d4 = _cross(p1, p2, q1), _cross(p1, p2, q2)
+    if ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and d1 != 0 and d2 != 0 \
+            and d3 != 0 and d4 != 0:
+        return True
+    dmin = min(segment_distance(q1, q2, [p1, p2]).min(), segment_distance(p1, p2, [q1, q2]).min())
+    return dmin <= tol
+
+
+def polylines_intersect(p, q, tol=1e-3):
+    for i in range(len(p) - 1):
+        for j in range(len(q) - 1):
+            if segments_intersect(p[i], p[i + 1], q[j], q[j + 1], tol):
+                return True
+    return False
+
+
+def walking_polyline(person):
+    """Closed path a walking person follows: start, waypoints, back to the first one."""
+    pts = [person["start"]] + [list(w) for w in person["waypoints"]]
+    if person.get("loop") and len(person["waypoints"]) > 1:
+        pts.append(person["waypoints"][0])
+    return np.asarray(pts, dtype=np.float64)
+
+
+# ----------------------------------------------------------------------------- generation
+
+def stable_rng(suite, seed):
+    digest = hashlib.sha256(("%s:%d" % (suite, int(seed))).encode("utf-8")).digest()
+    return np.random.default_rng(int.from_bytes(digest[:16], "little"))
+
+
+def _r(x, nd=3):
+    v = round(float(x), nd)
+    return 0.0 if v == 0.0 else v      # no -0.0
+
+
+def _sample_start_goal(grid, rng):
+    c = grid.candidates
+    for _ in range(200):
+        si = c[rng.integers(len(c))]
+        sx, sy = grid.center(si[0], si[1])
+        start = (_r(sx + rng.uniform(-0.02, 0.02)), _r(sy + rng.uniform(-0.02, 0.02)))
+        d = np.hypot(c[:, 0] - si[0], c[:, 1] - si[1]) * grid.res
+        ok = np.nonzero((d >= MIN_START_GOAL + 0.1) & (d <= MAX_START_GOAL - 0.1))[0]
+        if len(ok) == 0:
+            continue
+        gi = c[ok[rng.integers(len(ok))]]
+        gx, gy = grid.center(gi[0], gi[1])
+        goal = (_r(gx + rng.uniform(-0.02, 0.02)), _r(gy + rng.uniform(-0.02, 0.02)))
+        yaw = _r(rng.uniform(-math.pi, math.pi))
+        if min(grid.clearance_at([start, goal])) < START_WALL_CLEARANCE:
+            continue
+        route = shortest_route(grid, grid.robot_free, start, goal)
+        if route is None or polyline_length(route) > MAX_ROUTE_LENGTH:
+            continue
+        return start, yaw, goal, route
+    return None
+
+
+def _normal(d):
+    return np.array([-d[1], d[0]])
+
+
+def _make_obstacle(rng, center):
+    h = _r(rng.uniform(*HEIGHT))
+    if rng.random() < 0.5:
+        return {"type": "box", "center": [_r(center[0]), _r(center[1])],
+                "size": [_r(rng.uniform(*BOX_SIDE)), _r(rng.uniform(*BOX_SIDE)), h],
+                "yaw": _r(rng.uniform(-math.pi / 2, math.pi / 2))}
+    return {"type": "cylinder", "center": [_r(center[0]), _r(center[1])],
+            "radius": _r(rng.uniform(*CYL_RADIUS)), "height": h}
+
+
+def _place_obstacles(grid, rng, n, start, goal, route, free):
+    rs = RouteSampler(route)
+    L = rs.length
+    s_cell, g_cell = grid.cell(*start), grid.cell(*goal)
+    obstacles = []
+    for _ in range(n):
+        for _try in range(300):
+            p, d = rs.at(rng.uniform(0.05, 0.95) * L)
+            lat = min(max(rng.normal(0.0, 0.8), -1.9), 1.9)
+            c = p + _normal(d) * lat + d * rng.uniform(-0.5, 0.5)
+            obs = _make_obstacle(rng, c)
+            c = obs["center"]
+            rad = obstacle_circumradius(obs)
+            if not grid.inside(*c) or polyline_distance(route, [c])[0] > OBSTACLE_ROUTE_DIST:
+                continue
+            if obstacle_distance(obs, [start, goal]).min() < OBSTACLE_START_GOAL:
+                continue
+            if grid.clearance_at([c])[0] < rad + 0.1:
+                continue
+            if any(math.hypot(c[0] - o["center"][0], c[1] - o["center"][1])
+                   < rad + obstacle_circumradius(o) + 0.2 for o in obstacles):
+                continue
+            blocked = ~free
+            touches = _mark_obstacle(grid, blocked, obs, INFLATION)
+            trial = ~blocked
+            # a blob that touches nothing blocked cannot split the free space
+            if touches and not connected(trial, s_cell, g_cell):
+                continue
+            obstacles.append(obs)
+            free = trial
+            break
+        else:
+            return None, free
+    return obstacles, free
+
+
+def _group_sizes(rng, n):
+    sizes = []
+    while n > 0:
+        k = int(rng.integers(1, min(3, n) + 1))
+        sizes.append(k)
+        n -= k
+    return sizes
+
+
+def _group_offsets(rng, k):
+    a = rng.uniform(0, 2 * math.pi)
+    if k == 1:
+        return [(0.0, 0.0)]
+    if k == 2:
+        r = rng.uniform(0.35, 0.45)
+        return [(r * math.cos(a), r * math.sin(a)), (-r * math.cos(a), -r * math.sin(a))]
+    r = rng.uniform(0.45, 0.55)
+    return [(r * math.cos(a + i * 2 * math.pi / 3), r * math.sin(a + i * 2 * math.pi / 3))
+            for i in range(3)]
+
+
+def _place_static_people(grid, rng, n, start, goal, route, obstacles, free):
+    rs = RouteSampler(route)
+    L = rs.length
+    s_cell, g_cell = grid.cell(*start), grid.cell(*goal)
+    people = []
+    for gid, k in enumerate(_group_sizes(rng, n)):
+        for _try in range(300):
+            p, d = rs.at(rng.uniform(0.15, 0.85) * L)
+            side = 1.0 if rng.random() < 0.5 else -1.0
+            c = p + _normal(d) * side * rng.uniform(*GROUP_ROUTE_DIST)
+            dc = polyline_distance(route, [c])[0]
+            if not (GROUP_ROUTE_DIST[0] <= dc <= GROUP_ROUTE_DIST[1]):
+                continue
+            members = [(_r(c[0] + ox), _r(c[1] + oy)) for ox, oy in _group_offsets(rng, k)]
+            if not all(grid.inside(*m) for m in members):
+                continue
+            if grid.clearance_at(members).min() < PERSON_RADIUS + 0.1:
+                continue
+            if np.hypot(*(np.asarray(members)[:, None, :]
+                          - np.asarray([start, goal])[None]).transpose(2, 0, 1)).min() \
+                    < PERSON_START_GOAL:
+                continue
+            if any(obstacle_distance(o, members).min() < PERSON_RADIUS + 0.1 for o in obstacles):
+                continue
+            if people and np.hypot(*(np.asarray(members)[:, None, :] - np.asarray(
+                    [q["start"] for q in people])[None]).transpose(2, 0, 1)).min() < 1.2:
+                continue
+            blocked = ~free
+            touches = False
+            for m in members:
+                touches |= _mark_disc(grid, blocked, m, PERSON_RADIUS + INFLATION)
+            trial = ~blocked
+            # (members overlap each other, so a group of 2-3 always gets the full check)
+            if touches and not connected(trial, s_cell, g_cell):
+                continue
+            people += [{"start": [m[0], m[1]], "static": True, "group": gid} for m in members]
+            free = trial
+            break
+        else:
+            return None, free
+    return people, free
+
+
+def _walk_clearance_grid(grid, obstacles, static_people):
+    occ = grid.occ.copy()
+    for o in obstacles:
+        _mark_obstacle(grid, occ, o, 0.0)
+    d = cv2.distanceTransform((~occ).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.maximum(d - 0.5, 0.0) * grid.res
+
+
+def _place_walking_people(grid, rng, n, start, goal, route, obstacles, static_people):
+    rs = RouteSampler(route)
+    L = rs.length
+    clear = _walk_clearance_grid(grid, obstacles, static_people)
+    statics = np.asarray([p["start"] for p in static_people]).reshape(-1, 2)
+    people = []
+    for _ in range(n):
+        for _try in range(400):
+            p, d = rs.at(rng.uniform(0.15, 0.85) * L)
+            th = math.radians(min(max(90.0 + rng.normal(0.0, 30.0), 25.0), 155.0))
+            th *= 1.0 if rng.random() < 0.5 else -1.0
+            m = np.array([d[0] * math.cos(th) - d[1] * math.sin(th),
+                          d[0] * math.sin(th) + d[1] * math.cos(th)])
+            if clear[grid.cell(*p)[1], grid.cell(*p)[0]] < WALK_CLEARANCE + 0.01:
+                continue
+            # how far the person may walk from p along -m and +m
+            ext = []
+            for sign in (-1.0, 1.0):
+                ray = p[None, :] + sign * m[None, :] * np.arange(0.0, WALK_HALF[1] + 1e-9,
+                                                                  grid.res)[:, None]
+                ix, iy = grid.cells(ray)
+                ok = (clear[iy, ix] >= WALK_CLEARANCE + 0.01)
+                ok &= np.hypot(ray[:, 0] - start[0], ray[:, 1] - start[1]) >= WALK_START_DIST + 0.01
+                ok &= np.hypot(ray[:, 0] - goal[0], ray[:, 1] - goal[1]) >= WALK_GOAL_DIST + 0.01
+                ok &= (ray[:, 0] > grid.origin[0]) & (ray[:, 1] > grid.origin[1])
+                ok &= (ray[:, 0] < grid.origin[0] + grid.width_m) & \
+                    (ray[:, 1] < grid.origin[1] + grid.height_m)
+                if len(statics):
+                    ok &= np.hypot(*(ray[:, None, :] - statics[None]).transpose(2, 0, 1)) \
+                        .min(axis=1) >= WALK_STATIC_DIST + 0.01
+                bad = np.nonzero(~ok)[0]
+                k = bad[0] if len(bad) else len(ray)
+                ext.append((k - 1) * grid.res)
+            if min(ext) < WALK_HALF[0]:
+                continue
+            a = p - m * rng.uniform(WALK_HALF[0], ext[0])
+            b = p + m * rng.uniform(WALK_HALF[0], ext[1])
+            a = (_r(a[0]), _r(a[1]))
+            b = (_r(b[0]), _r(b[1]))
+            if not (grid.inside(*a) and grid.inside(*b)):
+                continue
+            ix, iy = grid.cells(segment_points(a, b, 0.5 * grid.res))
+            if clear[iy, ix].min() < WALK_CLEARANCE:
+                continue
+            if segment_distance(a, b, [start])[0] < WALK_START_DIST:
+                continue
+            if segment_distance(a, b, [goal])[0] < WALK_GOAL_DIST:
+                continue
+            if len(statics) and segment_distance(a, b, statics).min() < WALK_STATIC_DIST:
+                continue
+            f = rng.uniform(0.0, 0.4)
+            s0 = (_r(a[0] + f * (b[0] - a[0])), _r(a[1] + f * (b[1] - a[1])))
+            if any(math.hypot(s0[0] - q["start"][0], s0[1] - q["start"][1]) < 1.0 for q in people):
+                continue
+            if not polylines_intersect([a, b], route):
+                continue
+            people.append({"start": [s0[0], s0[1]], "waypoints": [[b[0], b[1]], [a[0], a[1]]],
+                           "speed": _r(rng.uniform(*WALK_SPEED), 2), "loop": True})
+            break
+        else:
+            return None
+    return people
+
+
+def generate(suite, seed, name=None):
+    """The scenario of (suite, seed): a dict in the scenario schema (see module doc)."""
+    info = suite_info(suite)
+    seed = int(seed)
+    if seed < 0:
+        raise ValueError("seed must be >= 0")
+    grid = load_map(info["map"])
+    rng = stable_rng(suite, seed)
+    for _attempt in range(100):
+        sg = _sample_start_goal(grid, rng)
+        if sg is None:
+            continue
+        start, yaw, goal, route0 = sg
+        max_route = DETOUR_FACTOR * polyline_length(route0) + DETOUR_EXTRA
+        for _layout in range(4):
+            obstacles, free = _place_obstacles(grid, rng, int(info["obstacles"]), start, goal,
+                                               route0, grid.robot_free)
+            if obstacles is None:
+                continue
+            statics, free = _place_static_people(grid, rng, int(info["static_people"]),
+                                                 start, goal, route0, obstacles, free)
+            if statics is None:
+                continue
+            route1 = shortest_route(grid, free, start, goal)
+            if route1 is None or polyline_length(route1) > min(max_route, MAX_ROUTE_LENGTH):
+                continue
+            walkers = _place_walking_people(grid, rng, int(info["moving_people"]), start,
+                                            goal, route1, obstacles, statics)
+            if walkers is not None:
+                break
+        else:
+            continue
+        scn = {}
+        if name:
+            scn["name"] = name
+        scn.update({"suite": suite, "map": info["map"], "seed": seed,
+                    "time_limit": float(_suites_file().get("time_limit", TIME_LIMIT)),
+                    "start": [start[0], start[1], yaw], "goal": [goal[0], goal[1]],
+                    "obstacles": obstacles, "people": statics + walkers})
+        return scn
+    raise RuntimeError("could not generate a scenario for %s seed %d" % (suite, seed))
+
+
+def generate_suite(suite, split, limit=None):
+    """All scenarios of a split of a suite (the first `limit` if given), named
+    <suite>_<split>_<index:05d>."""
+    seeds = suite_seeds(suite, split)
+    if limit is not None:
+        seeds = seeds[:limit]
+    return [generate(suite, s, name=scenario_name(suite, split, i)) for i, s in enumerate(seeds)]
+
+
+def route_free_mask(scn):
+    grid = load_map(scn["map"])
+    statics = [p["start"] for p in scn.get("people", []) if p.get("static")]
+    return grid, robot_free_mask(grid, scn.get("obstacles", []), statics)
+
+
+def static_route(scn):
+    """The robot's route on the empty map (used to place obstacles and static people)."""
+    grid = load_map(scn["map"])
+    return shortest_route(grid, grid.robot_free, tuple(scn["start"][:2]), tuple(scn["goal"]))
+
+
+def robot_route(scn):
+    """The robot's route around walls, obstacles and static people (inflated); None if
+    the goal is unreachable. Walking people's segments cross it."""
+    grid, free = route_free_mask(scn)
+    return shortest_route(grid, free, tuple(scn["start"][:2]), tuple(scn["goal"]))
+
+
+def reachable(scn):
+    grid, free = route_free_mask(scn)
+    return connected(free, grid.cell(*scn["start"][:2]), grid.cell(*scn["goal"]))
+
+
+# ----------------------------------------------------------------------------- files
+
+def _flow(obj):
+    if not isinstance(obj, (list, dict)):
+        return _flow([obj])[1:-1]
+    return yaml.safe_dump(obj, default_flow_style=True, sort_keys=False, width=10 ** 6).strip()
+
+
+def scenario_yaml(scn):
+    """YAML text of a scenario: one line per field, one line per obstacle and person."""
+    lines = []
+    for k in SCENARIO_KEYS:
+        if k not in scn:
+            continue
+        v = scn[k]
+        if k in ("obstacles", "people"):
+            if not v:
+                lines.append("%s: []" % k)
+                continue
+            lines.append("%s:" % k)
+            lines += ["  - " + _flow(item) for item in v]
+        else:
+            lines.append("%s: %s" % (k, _flow(v)))
+    return "\n".join(lines) + "\n"
+
+
+def write_scenario(scn, path):
+    d = os.path.dirname(path)
+    if d:
+        os.makedirs(d, exist_ok=True)
+    with open(path, "w") as f:
+        f.write(scenario_yaml(scn))
+    return path
+
+
+def write_scenarios(scenarios, out_dir):
+    """Writes <out_dir>/<name>.yaml for each scenario; returns the paths."""
+    os.makedirs(out_dir, exist_ok=True)
+    paths = []
+    for i, scn in enumerate(scenarios):
+        name = scn.get("name") or "%s_%d" % (scn.get("suite", "scenario"), scn["seed"])
+        paths.append(write_scenario(scn, os.path.join(out_dir, name + ".yaml")))
+    return paths
+
+
+def _is_num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _vec(v, n):
+    return isinstance(v, list) and len(v) == n and all(_is_num(x) for x in v)
+
+
+def validate_scenario(scn, where="<scenario>"):
+    """Checks a scenario dict against the schema; raises ScenarioError (one line)."""
+    def bad(field, why):
+        raise ScenarioError("%s: %s: %s" % (where, field, why))
+
+    if not isinstance(scn, dict):
+        bad("file", "not a YAML mapping")
+    for k in scn:
+        if k not in SCENARIO_KEYS:
+            bad(k, "unknown field")
+    for k in REQUIRED_KEYS:
+        if k not in scn:
+            bad(k, "missing required field")
+    if not isinstance(scn["map"], str) or not scn["map"]:
+        bad("map", "must be a map name")
+    for k in ("name", "suite"):
+        if k in scn and not isinstance(scn[k], str):
+            bad(k, "must be a string")
+    if not isinstance(scn["seed"], int) or isinstance(scn["seed"], bool) or scn["seed"] < 0:
+        bad("seed", "must be an integer >= 0")
+    if "time_limit" in scn and not (_is_num(scn["time_limit"]) and scn["time_limit"] > 0):
+        bad("time_limit", "must be a positive number")
+    if not _vec(scn["start"], 3):
+        bad("start", "must be [x, y, yaw]")
+    if not _vec(scn["goal"], 2):
+        bad("goal", "must be [x, y]")
+    obstacles = scn.get("obstacles", []) or []
+    if not isinstance(obstacles, list):
+        bad("obstacles", "must be a list")
+    for i, o in enumerate(obstacles):
+        f = "obstacles[%d]" % i
+        if not isinstance(o, dict) or o.get("type") not in ("box", "cylinder"):
+            bad(f, "must be a mapping with type box or cylinder")
+        keys = {"box": {"type", "center", "size", "yaw"},
+                "cylinder": {"type", "center", "radius", "height"}}[o["type"]]
+        for k in o:
+            if k not in keys:
+                bad("%s.%s" % (f, k), "unknown field for a %s" % o["type"])
+        if not _vec(o.get("center"), 2):
+            bad(f + ".center", "must be [x, y]")
+        if o["type"] == "box":
+            if not _vec(o.get("size"), 3) or min(o["size"]) <= 0:
+                bad(f + ".size", "must be [sx, sy, sz] > 0")
+            if "yaw" in o and not _is_num(o["yaw"]):
+                bad(f + ".yaw", "must be a number")
+        else:
+            for k in ("radius", "height"):
+                if not (_is_num(o.get(k)) and o[k] > 0):
+                    bad("%s.%s" % (f, k), "must be a number > 0")
+    people = scn.get("people", []) or []
+    if not isinstance(people, list):
+        bad("people", "must be a list")
+    for i, p in enumerate(people):
+        f = "people[%d]" % i
+        if not isinstance(p, dict):
+            bad(f, "must be a mapping")
+        for k in p:
+            if k not in ("start", "waypoints", "speed", "loop", "static", "group"):
+                bad("%s.%s" % (f, k), "unknown field")
+        if not _vec(p.get("start"), 2):
+            bad(f + ".start", "must be [x, y]")
+        if p.get("static"):
+            if "group" in p and not (isinstance(p["group"], int) and not isinstance(p["group"], bool)):
+                bad(f + ".group", "must be an integer")
+        else:
+            if "group" in p:
+                bad(f + ".group", "only static people have a group")
+            w = p.get("waypoints")
+            if not isinstance(w, list) or not w or not all(_vec(q, 2) for q in w):
+                bad(f + ".waypoints", "a walking person needs a list of [x, y]")
+            if "speed" in p and not (_is_num(p["speed"]) and p["speed"] >= 0):
+                bad(f + ".speed", "must be a number >= 0")
+            if "loop" in p and not isinstance(p["loop"], bool):
+                bad(f + ".loop", "must be true or false")
+    return scn
+
+
+def load_scenario(path):
+    """Reads and validates a scenario file; ScenarioError (one line) on any problem."""
+    if not os.path.exists(path):
+        raise ScenarioError("%s: no such file" % path)
+    if os.path.isdir(path):
+        raise ScenarioError("%s: is a directory, not a scenario file" % path)
+    try:
+        with open(path) as f:
+            scn = yaml.safe_load(f)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = " (line %d)" % (mark.line + 1) if mark is not None else ""
+        raise ScenarioError("%s: malformed YAML%s: %s" % (
+            path, where, str(getattr(e, "problem", None) or e).splitlines()[0]))
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError("%s: cannot read: %s" % (path, e))
+    return validate_scenario(scn, where=path)

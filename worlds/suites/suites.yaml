@@ -1,0 +1,25 @@
+# Environment conditions of the paper's Table I (Pokle et al., ICRA 2019) and the seed
+# ranges that worlds/generator.py expands into scenarios.
+#
+#   obstacles      number of geometric obstacles (0.5-0.75 m boxes and cylinders)
+#   static_people  number of standing people (groups of 1-3)
+#   moving_people  number of walking people whose routes cross the robot's route
+#   train / test   number of scenarios of each split; scenario i of a split has
+#                  seed = first_seed + i
+#
+# Train seeds are 0 .. train-1 and test seeds are 100000 + i (i < test), so the two
+# splits never share a seed (test/pytest/test_worlds.py checks it). The random stream
+# of a scenario is seeded from sha256("<suite>:<seed>"), so equal seeds in different
+# suites still give different scenarios.
+time_limit: 90.0
+seeds:
+  train: {first_seed: 0}
+  test: {first_seed: 100000}
+suites:
+  E1: {map: foyer, obstacles: 8,  static_people: 0, moving_people: 0, train: 42,   test: 0}
+  E2: {map: foyer, obstacles: 12, static_people: 0, moving_people: 0, train: 17,   test: 0}
+  E3: {map: foyer, obstacles: 6,  static_people: 3, moving_people: 2, train: 23,   test: 0}
+  E4: {map: foyer, obstacles: 3,  static_people: 2, moving_people: 3, train: 1364, test: 100}
+  E5: {map: foyer, obstacles: 1,  static_people: 1, moving_people: 1, train: 0,    test: 100}
+  E6: {map: foyer, obstacles: 8,  static_people: 3, moving_people: 3, train: 0,    test: 50}
+  E7: {map: lab,   obstacles: 8,  static_people: 3, moving_people: 3, train: 0,    test: 50}
