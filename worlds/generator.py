@@ -62,6 +62,7 @@ WALK_CLEARANCE = 0.35        # m, walking segment to walls and obstacles
 WALK_STATIC_DIST = 0.8       # m, walking segment to static people (centres)
 WALK_HALF = (1.5, 5.0)       # m, each end of a walking segment from the crossing point
 WALK_SPEED = (0.9, 1.5)      # m/s
+WALK_ANGLES = np.arange(25.0, 155.1, 10.0)   # deg, crossing angles tried at a crossing point
 TIME_LIMIT = 90.0            # s
 SPLITS = ("train", "test")
 
@@ -379,7 +380,9 @@ def shortest_route(grid, free, start, goal):
     hf, wf = -(-grid.h // f), -(-grid.w // f)
     padded = np.zeros((hf * f, wf * f), dtype=np.uint8)
     padded[:grid.h, :grid.w] = free
-    dt = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
+    # the most open cell of each block: most free cells in its 9 x 9 neighbourhood
+    dt = cv2.boxFilter(padded.astype(np.float32), -1, (9, 9), normalize=False,
+                       borderType=cv2.BORDER_CONSTANT) * padded
     blocks = dt.reshape(hf, f, wf, f).transpose(0, 2, 1, 3).reshape(hf, wf, f * f)
     coarse = blocks.max(axis=2) > 0
     best = blocks.argmax(axis=2)
@@ -620,57 +623,60 @@ def _place_static_people(grid, rng, n, start, goal, route, obstacles, free):
     return people, free
 
 
-def _walk_clearance_grid(grid, obstacles, static_people):
-    occ = grid.occ.copy()
+def walk_clearance(grid, obstacles, pts):
+    """Distance from points to walls (cell edges) and obstacle footprints."""
+    c = grid.clearance_at(pts)
     for o in obstacles:
-        _mark_obstacle(grid, occ, o, 0.0)
-    d = cv2.distanceTransform((~occ).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return np.maximum(d - 0.5, 0.0) * grid.res
+        c = np.minimum(c, obstacle_distance(o, pts))
+    return c
 
 
 def _place_walking_people(grid, rng, n, start, goal, route, obstacles, static_people):
     rs = RouteSampler(route)
     L = rs.length
-    clear = _walk_clearance_grid(grid, obstacles, static_people)
     statics = np.asarray([p["start"] for p in static_people]).reshape(-1, 2)
     people = []
     for _ in range(n):
-        for _try in range(400):
+        for _try in range(100):
             p, d = rs.at(rng.uniform(0.15, 0.85) * L)
-            th = math.radians(min(max(90.0 + rng.normal(0.0, 30.0), 25.0), 155.0))
-            th *= 1.0 if rng.random() < 0.5 else -1.0
-            m = np.array([d[0] * math.cos(th) - d[1] * math.sin(th),
-                          d[0] * math.sin(th) + d[1] * math.cos(th)])
-            if clear[grid.cell(*p)[1], grid.cell(*p)[0]] < WALK_CLEARANCE + 0.01:
+            if walk_clearance(grid, obstacles, [p])[0] < WALK_CLEARANCE + 0.01:
                 continue
-            # how far the person may walk from p along -m and +m
-            ext = []
-            for sign in (-1.0, 1.0):
-                ray = p[None, :] + sign * m[None, :] * np.arange(0.0, WALK_HALF[1] + 1e-9,
-                                                                  grid.res)[:, None]
-                ix, iy = grid.cells(ray)
-                ok = (clear[iy, ix] >= WALK_CLEARANCE + 0.01)
-                ok &= np.hypot(ray[:, 0] - start[0], ray[:, 1] - start[1]) >= WALK_START_DIST + 0.01
-                ok &= np.hypot(ray[:, 0] - goal[0], ray[:, 1] - goal[1]) >= WALK_GOAL_DIST + 0.01
-                ok &= (ray[:, 0] > grid.origin[0]) & (ray[:, 1] > grid.origin[1])
-                ok &= (ray[:, 0] < grid.origin[0] + grid.width_m) & \
-                    (ray[:, 1] < grid.origin[1] + grid.height_m)
-                if len(statics):
-                    ok &= np.hypot(*(ray[:, None, :] - statics[None]).transpose(2, 0, 1)) \
-                        .min(axis=1) >= WALK_STATIC_DIST + 0.01
-                bad = np.nonzero(~ok)[0]
-                k = bad[0] if len(bad) else len(ray)
-                ext.append((k - 1) * grid.res)
-            if min(ext) < WALK_HALF[0]:
+            # a fan of lines through p at WALK_ANGLES to the route; how far a person may
+            # walk from p along each line in both directions
+            phi = np.radians(WALK_ANGLES)
+            c, s_ = np.cos(phi), np.sin(phi)
+            dirs = np.stack([d[0] * c - d[1] * s_, d[0] * s_ + d[1] * c], axis=1)   # K x 2
+            r = np.arange(0.0, WALK_HALF[1] + 1e-9, grid.res)                       # R
+            dirs2 = np.concatenate([dirs, -dirs])                                   # 2K x 2
+            ray = p[None, None, :] + dirs2[:, None, :] * r[None, :, None]          # 2K x R x 2
+            pts = ray.reshape(-1, 2)
+            ok = (pts[:, 0] > grid.origin[0]) & (pts[:, 1] > grid.origin[1])
+            ok &= (pts[:, 0] < grid.origin[0] + grid.width_m) & \
+                (pts[:, 1] < grid.origin[1] + grid.height_m)
+            ok &= walk_clearance(grid, obstacles, pts) >= WALK_CLEARANCE + 0.01
+            ok &= np.hypot(pts[:, 0] - start[0], pts[:, 1] - start[1]) >= WALK_START_DIST + 0.01
+            ok &= np.hypot(pts[:, 0] - goal[0], pts[:, 1] - goal[1]) >= WALK_GOAL_DIST + 0.01
+            for q in statics:
+                ok &= np.hypot(pts[:, 0] - q[0], pts[:, 1] - q[1]) >= WALK_STATIC_DIST + 0.01
+            ok = ok.reshape(len(dirs2), len(r))
+            first_bad = np.where(ok.all(axis=1), len(r), np.argmin(ok, axis=1))
+            ext = (first_bad - 1) * grid.res                                       # 2K
+            ext_p, ext_m = ext[:len(dirs)], ext[len(dirs):]
+            feasible = np.nonzero((ext_p >= WALK_HALF[0]) & (ext_m >= WALK_HALF[0]))[0]
+            if len(feasible) == 0:
                 continue
+            wts = np.sin(phi[feasible]) ** 2
+            j = int(feasible[rng.choice(len(feasible), p=wts / wts.sum())])
+            m = dirs[j]
+            ext = (ext_m[j], ext_p[j])
             a = p - m * rng.uniform(WALK_HALF[0], ext[0])
             b = p + m * rng.uniform(WALK_HALF[0], ext[1])
             a = (_r(a[0]), _r(a[1]))
             b = (_r(b[0]), _r(b[1]))
             if not (grid.inside(*a) and grid.inside(*b)):
                 continue
-            ix, iy = grid.cells(segment_points(a, b, 0.5 * grid.res))
-            if clear[iy, ix].min() < WALK_CLEARANCE:
+            if walk_clearance(grid, obstacles, segment_points(a, b, 0.5 * grid.res)).min() \
+                    < WALK_CLEARANCE:
                 continue
             if segment_distance(a, b, [start])[0] < WALK_START_DIST:
                 continue
@@ -711,12 +717,16 @@ def generate(suite, seed, name=None):
                                                route0, grid.robot_free)
             if obstacles is None:
                 continue
+            limit = min(max_route, MAX_ROUTE_LENGTH)
+            route_obs = shortest_route(grid, free, start, goal)   # around the obstacles
+            if route_obs is None or polyline_length(route_obs) > limit:
+                continue
             statics, free = _place_static_people(grid, rng, int(info["static_people"]),
-                                                 start, goal, route0, obstacles, free)
+                                                 start, goal, route_obs, obstacles, free)
             if statics is None:
                 continue
             route1 = shortest_route(grid, free, start, goal)
-            if route1 is None or polyline_length(route1) > min(max_route, MAX_ROUTE_LENGTH):
+            if route1 is None or polyline_length(route1) > limit:
                 continue
             walkers = _place_walking_people(grid, rng, int(info["moving_people"]), start,
                                             goal, route1, obstacles, statics)
@@ -754,6 +764,13 @@ def static_route(scn):
     """The robot's route on the empty map (used to place obstacles and static people)."""
     grid = load_map(scn["map"])
     return shortest_route(grid, grid.robot_free, tuple(scn["start"][:2]), tuple(scn["goal"]))
+
+
+def obstacle_route(scn):
+    """The robot's route around walls and obstacles (static people are placed beside it)."""
+    grid = load_map(scn["map"])
+    free = robot_free_mask(grid, scn.get("obstacles", []), [])
+    return shortest_route(grid, free, tuple(scn["start"][:2]), tuple(scn["goal"]))
 
 
 def robot_route(scn):

@@ -56,56 +56,44 @@ class PeopleSim {
  public:
   PeopleSim(const PeopleConfig& config, const scenario::Scenario& scenario, std::mt19937_64& rng)
       : config_(config), model_(config.model) {
-    for (const auto& spec : scenario.people) {
+    const auto& specs = scenario.people;
+    for (size_t i = 0; i < specs.size(); ++i) {
+      const auto& spec = specs[i];
       social_force::PersonConfig pc;
       pc.start = {spec.start.x, spec.start.y};
       for (const auto& w : spec.waypoints) pc.waypoints.push_back({w.x, w.y});
       pc.desired_speed = spec.speed;
       pc.is_static = spec.is_static;
       pc.loop = spec.loop;
-      model_.addPerson(pc, rng);
-      groups_.push_back(spec.group);
-    }
-    yaw_.assign(scenario.people.size(), 0.0);
-    // Static people face the centre of their group (or, alone, the first waypoint if any).
-    for (size_t i = 0; i < scenario.people.size(); ++i) {
-      const auto& spec = scenario.people[i];
-      if (!spec.is_static) {
-        if (!spec.waypoints.empty())
-          yaw_[i] = std::atan2(spec.waypoints[0].y - spec.start.y, spec.waypoints[0].x - spec.start.x);
-        continue;
-      }
-      double cx = 0.0, cy = 0.0;
-      int n = 0;
-      for (size_t j = 0; j < scenario.people.size(); ++j) {
-        if (scenario.people[j].is_static && spec.group >= 0 && scenario.people[j].group == spec.group) {
-          cx += scenario.people[j].start.x;
-          cy += scenario.people[j].start.y;
-          ++n;
+      // Static people of a group face its centre; others face their first waypoint.
+      if (spec.is_static && spec.group >= 0) {
+        double cx = 0.0, cy = 0.0;
+        int n = 0;
+        for (const auto& other : specs) {
+          if (other.is_static && other.group == spec.group) {
+            cx += other.start.x;
+            cy += other.start.y;
+            ++n;
+          }
         }
+        if (n > 1) pc.facing_point = social_force::Vec2{cx / n, cy / n};
+      } else if (!spec.waypoints.empty()) {
+        pc.yaw = std::atan2(spec.waypoints[0].y - spec.start.y, spec.waypoints[0].x - spec.start.x);
       }
-      if (n > 1) yaw_[i] = std::atan2(cy / n - spec.start.y, cx / n - spec.start.x);
+      model_.addPerson(pc, rng);
     }
   }
 
   void step(double dt, const social_force::RobotAgent& robot, const social_force::ObstacleQuery& query) {
     model_.step(dt, robot, query);
-    const auto& people = model_.people();
-    for (size_t i = 0; i < people.size(); ++i) {
-      const double speed = std::hypot(people[i].velocity.x, people[i].velocity.y);
-      if (!people[i].is_static && speed > 0.05) yaw_[i] = std::atan2(people[i].velocity.y, people[i].velocity.x);
-    }
   }
 
   const std::vector<social_force::Person>& people() const { return model_.people(); }
-  double yaw(size_t i) const { return yaw_[i]; }
   double radius() const { return config_.model.person_radius; }
 
  private:
   PeopleConfig config_;
   social_force::SocialForceModel model_;
-  std::vector<int> groups_;
-  std::vector<double> yaw_;
 };
 
 // ---- ODE handles ---------------------------------------------------------------------
@@ -428,7 +416,7 @@ std::vector<PersonState> World::people() const {
   for (size_t i = 0; i < people.size(); ++i) {
     const dReal* p = dBodyGetPosition(ode_->person_bodies[i]);
     const dReal* v = dBodyGetLinearVel(ode_->person_bodies[i]);
-    out.push_back({people[i].id, p[0], p[1], v[0], v[1], people_->yaw(i), people[i].is_static});
+    out.push_back({people[i].id, p[0], p[1], v[0], v[1], people[i].yaw, people[i].is_static});
   }
   return out;
 }

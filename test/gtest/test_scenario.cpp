@@ -360,6 +360,31 @@ TEST(ScenarioParse, Defaults) {
   EXPECT_TRUE(t.people[0].is_static);
 }
 
+TEST(ScenarioParse, DocumentedExampleParses) {
+  // The example in worlds/SCENARIO.md stays valid.
+  std::ifstream in(std::string(DLN_SOURCE_DIR) + "/worlds/SCENARIO.md");
+  ASSERT_TRUE(in) << "worlds/SCENARIO.md";
+  std::string line;
+  std::string yaml;
+  bool in_example = false;
+  bool in_block = false;
+  while (std::getline(in, line)) {
+    if (line == "## Example") in_example = true;
+    if (in_example && line == "```yaml") {
+      in_block = true;
+    } else if (in_block && line == "```") {
+      break;
+    } else if (in_block) {
+      yaml += line + "\n";
+    }
+  }
+  ASSERT_FALSE(yaml.empty());
+  const Scenario s = parseScenario(yaml, "SCENARIO.md");
+  EXPECT_EQ(s.name, "E4_train_00017");
+  EXPECT_EQ(s.obstacles.size(), 2u);
+  EXPECT_EQ(s.people.size(), 3u);
+}
+
 TEST_F(Files, LoadScenarioFromFile) {
   const std::string file = write("suite/abc.yaml", minimal());
   const Scenario s = loadScenario(file);
