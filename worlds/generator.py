@@ -12,19 +12,24 @@ rounded to 1 mm / 1 mrad before it is used in any check.
 
 Guarantees of every scenario (checked while generating and again by test_worlds.py):
   * start and goal lie in the main free region of the map, >= 0.7 m from walls, are
-    8-20 m apart in a straight line, and the robot's shortest route is <= 40 m;
+    8-20 m apart in a straight line; the start yaw is uniform in [-pi, pi);
   * the goal stays reachable from the start on the grid where walls, obstacles and
     static people are inflated by INFLATION (0.5 m = robot radius 0.45 + 0.05 margin);
+    that route (robot_route) is <= 40 m and <= 1.3 x + 2 m the route on the empty map,
+    so obstacles never force a long detour;
   * obstacles: the suite's number, boxes (sides 0.5-0.75 m, height 0.5-0.75 m, any yaw)
-    or cylinders (radius 0.25-0.375 m, height 0.5-0.75 m), centres within 2 m of the
-    robot's route on the empty map, >= 1.0 m between their footprint and start/goal,
-    not touching walls or each other;
-  * static people: the suite's number, standing in groups of 1-3 (field group), the
-    group centre 0.7-2.5 m beside the route, each person >= 1.5 m from start and goal;
-  * walking people: the suite's number, each walks back and forth (loop) on a straight,
-    wall-free segment that crosses the robot's route (one end on each side), at a speed
-    drawn in 0.9-1.5 m/s; the segment keeps >= 1.5 m from the start and >= 1.0 m from
-    the goal.
+    or cylinders (radius 0.25-0.375 m, height 0.5-0.75 m); centres within 2 m of the
+    robot's route on the empty map (static_route); >= 1.0 m between their footprint and
+    start/goal; >= 0.1 m from walls and 0.2 m from each other;
+  * static people: the suite's number, standing in groups of 1-3 (field group, 0..), the
+    group centre 0.7-2.5 m beside the route around the obstacles (obstacle_route), each
+    person >= 1.5 m from start and goal and >= 0.35 m from walls and obstacles;
+  * walking people: the suite's number, each walks back and forth (waypoints [B, A],
+    loop true, starting between A and B) on a straight segment AB that crosses the
+    robot's route (robot_route) at 25-155 deg, 1.5-5 m on each side; AB keeps >= 0.35 m
+    from walls and obstacles, >= 0.8 m from static people, >= 1.5 m from the start and
+    >= 1.0 m from the goal; speed drawn in 0.9-1.5 m/s;
+  * time_limit 90 s; every number is rounded to 1 mm (speeds to 0.01 m/s).
 """
 import bisect
 import functools
@@ -144,7 +149,8 @@ class GridMap:
         self.main = labels == int(np.argmax(counts))
         cand = self.main & (self.clearance >= START_WALL_CLEARANCE)
         iy, ix = np.nonzero(cand)
-        self.candidates = np.stack([ix, iy], axis=1)   # cells where start/goal may be
+        keep = (ix % 2 == 0) & (iy % 2 == 0)            # every other cell: 0.1 m lattice
+        self.candidates = np.stack([ix[keep], iy[keep]], axis=1)  # start/goal cells
 
     def cell(self, x, y):
         return (int(math.floor((x - self.origin[0]) / self.res)),
@@ -491,16 +497,22 @@ def _sample_start_goal(grid, rng):
     for _ in range(200):
         si = c[rng.integers(len(c))]
         sx, sy = grid.center(si[0], si[1])
-        start = (_r(sx + rng.uniform(-0.02, 0.02)), _r(sy + rng.uniform(-0.02, 0.02)))
+        start = (_r(sx + rng.uniform(-0.05, 0.05)), _r(sy + rng.uniform(-0.05, 0.05)))
         d = np.hypot(c[:, 0] - si[0], c[:, 1] - si[1]) * grid.res
         ok = np.nonzero((d >= MIN_START_GOAL + 0.1) & (d <= MAX_START_GOAL - 0.1))[0]
         if len(ok) == 0:
             continue
         gi = c[ok[rng.integers(len(ok))]]
         gx, gy = grid.center(gi[0], gi[1])
-        goal = (_r(gx + rng.uniform(-0.02, 0.02)), _r(gy + rng.uniform(-0.02, 0.02)))
+        goal = (_r(gx + rng.uniform(-0.05, 0.05)), _r(gy + rng.uniform(-0.05, 0.05)))
         yaw = _r(rng.uniform(-math.pi, math.pi))
         if min(grid.clearance_at([start, goal])) < START_WALL_CLEARANCE:
+            continue
+        if not MIN_START_GOAL <= math.hypot(goal[0] - start[0], goal[1] - start[1]) \
+                <= MAX_START_GOAL:
+            continue
+        if not (grid.main[grid.cell(*start)[1], grid.cell(*start)[0]]
+                and grid.main[grid.cell(*goal)[1], grid.cell(*goal)[0]]):
             continue
         route = shortest_route(grid, grid.robot_free, start, goal)
         if route is None or polyline_length(route) > MAX_ROUTE_LENGTH:

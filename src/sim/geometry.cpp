@@ -92,6 +92,67 @@ StaticGrid::StaticGrid(const scenario::OccupancyMap& map)
                               ? label_to_index[label] : -1;
     }
   }
+  rects_ = blockedRectangles();
+}
+
+void StaticGrid::castFan(const Vec2& origin, double first_angle, double increment, const std::vector<Vec2>& dirs,
+                         double max_range, std::vector<double>& ranges) const {
+  const int beams = static_cast<int>(dirs.size());
+  ranges.assign(dirs.size(), kInf);
+  // Outside the grid everything blocks.
+  if (origin.x <= origin_x_ || origin.y <= origin_y_ || origin.x >= origin_x_ + width_ * resolution_ ||
+      origin.y >= origin_y_ + height_ * resolution_) {
+    ranges.assign(dirs.size(), 0.0);
+    return;
+  }
+  std::vector<double> inv_x(dirs.size()), inv_y(dirs.size());
+  for (int i = 0; i < beams; ++i) {
+    inv_x[i] = dirs[i].x != 0.0 ? 1.0 / dirs[i].x : kInf;
+    inv_y[i] = dirs[i].y != 0.0 ? 1.0 / dirs[i].y : kInf;
+  }
+  const double span = increment * (beams - 1);
+  auto wrap = [](double a) { return std::remainder(a, 2.0 * M_PI); };
+  for (const Rect& r : rects_) {
+    const double nx = std::clamp(origin.x, r.x0, r.x1), ny = std::clamp(origin.y, r.y0, r.y1);
+    const double near = std::hypot(nx - origin.x, ny - origin.y);
+    if (near > max_range) continue;
+    int first = 0, last = beams - 1;
+    if (near > 0.0 && increment > 0.0) {
+      // Angular extent seen from the origin (< pi since the origin is outside).
+      const double center = std::atan2(0.5 * (r.y0 + r.y1) - origin.y, 0.5 * (r.x0 + r.x1) - origin.x);
+      double lo = kInf, hi = -kInf;
+      const double cx[4] = {r.x0, r.x1, r.x1, r.x0}, cy[4] = {r.y0, r.y0, r.y1, r.y1};
+      for (int k = 0; k < 4; ++k) {
+        const double rel = wrap(std::atan2(cy[k] - origin.y, cx[k] - origin.x) - center);
+        lo = std::min(lo, rel);
+        hi = std::max(hi, rel);
+      }
+      const double start = wrap(center + lo - first_angle);  // relative to beam 0, in (-pi, pi]
+      double a0 = start < -1e-12 ? start + 2.0 * M_PI : start;
+      double a1 = a0 + (hi - lo);
+      // The fan covers [0, span]; an extent that wraps past 2*pi may re-enter at 0.
+      auto scan_range = [&](double from, double to) {
+        if (to < 0.0 || from > span) return;
+        const int i0 = std::max(0, static_cast<int>(std::floor(from / increment)));
+        const int i1 = std::min(beams - 1, static_cast<int>(std::ceil(to / increment)));
+        for (int i = i0; i <= i1; ++i) {
+          double t0 = (r.x0 - origin.x) * inv_x[i], t1 = (r.x1 - origin.x) * inv_x[i];
+          if (t0 > t1) std::swap(t0, t1);
+          double u0 = (r.y0 - origin.y) * inv_y[i], u1 = (r.y1 - origin.y) * inv_y[i];
+          if (u0 > u1) std::swap(u0, u1);
+          const double enter = std::max(t0, u0), exit = std::min(t1, u1);
+          if (enter <= exit && exit >= 0.0 && enter < ranges[i]) ranges[i] = std::max(enter, 0.0);
+        }
+      };
+      scan_range(a0, a1);
+      scan_range(a0 - 2.0 * M_PI, a1 - 2.0 * M_PI);
+      continue;
+    }
+    // Origin inside (or on) the rectangle: every beam starts blocked.
+    for (int i = first; i <= last; ++i) ranges[i] = 0.0;
+  }
+  for (double& t : ranges)
+    if (t > max_range) t = kInf;
 }
 
 bool StaticGrid::blockedCell(int col, int row) const {

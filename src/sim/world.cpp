@@ -437,8 +437,8 @@ Scan World::scan() {
   for (int i = 0; i < lc.beams; ++i) {
     const double a = rs.yaw + scan.angle_min + i * scan.angle_increment;
     dirs[i] = {std::cos(a), std::sin(a)};
-    t[i] = grid_.castRay(origin, dirs[i], lc.range_max);
   }
+  grid_.castFan(origin, rs.yaw + scan.angle_min, scan.angle_increment, dirs, lc.range_max, t);
   // Dynamic and obstacle shapes: only the beams inside each shape's angular extent.
   auto for_beams_near = [&](const Vec2& center, double bound_radius, auto&& hit) {
     const double dx = center.x - origin.x, dy = center.y - origin.y;

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <random>
 
 #include "dln/sim/world.hpp"
 
@@ -394,4 +395,31 @@ TEST(StaticGrid, RectanglesCoverExactlyTheBlockedCells) {
   int blocked = 0;
   for (int8_t v : map.data) blocked += v != OccupancyMap::kFree;
   EXPECT_NEAR(area, blocked * kRes * kRes, 1e-6);
+}
+
+TEST(StaticGrid, FanCastEqualsSingleRaysOnTheFoyer) {
+  const OccupancyMap map = dln::scenario::loadMap(std::string(DLN_SOURCE_DIR) + "/worlds/maps/foyer.yaml");
+  StaticGrid grid(map);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> ux(1.0, 24.0), uy(1.0, 19.0), ua(-M_PI, M_PI);
+  int compared = 0;
+  for (int pose = 0; pose < 40; ++pose) {
+    const Vec2 o{ux(rng), uy(rng)};
+    if (grid.blockedWorld(o.x, o.y)) continue;
+    const double first = ua(rng), inc = 4.71238898 / 1079;
+    std::vector<Vec2> dirs(1080);
+    for (int i = 0; i < 1080; ++i) dirs[i] = {std::cos(first + i * inc), std::sin(first + i * inc)};
+    std::vector<double> fan;
+    grid.castFan(o, first, inc, dirs, 25.0, fan);
+    for (int i = 0; i < 1080; ++i) {
+      const double single = grid.castRay(o, dirs[i], 25.0);
+      if (std::isinf(single)) {
+        ASSERT_TRUE(std::isinf(fan[i])) << "pose " << pose << " beam " << i;
+      } else {
+        ASSERT_NEAR(fan[i], single, 1e-9) << "pose " << pose << " beam " << i;
+      }
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 20000);
 }

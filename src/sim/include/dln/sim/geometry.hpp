@@ -54,6 +54,12 @@ class StaticGrid {
   bool blockedWorld(double x, double y) const;
   // Distance along the unit direction to the first blocked square, or kInf past max_range.
   double castRay(const Vec2& origin, const Vec2& dir, double max_range) const;
+  // A whole fan of rays at once: beam i leaves `origin` at angle first_angle + i*increment
+  // (world frame); ranges[i] becomes the distance to the first blocked square, or kInf.
+  // Exact like castRay, but tests each merged wall rectangle only against the beams inside
+  // its angular extent, which is several times faster for a full lidar scan.
+  void castFan(const Vec2& origin, double first_angle, double increment, const std::vector<Vec2>& dirs,
+               double max_range, std::vector<double>& ranges) const;
   // Closest point of the nearest blocked cell within max_dist of p; false when none.
   bool nearestBlocked(const Vec2& p, double max_dist, Vec2* closest) const;
   // Blocked cells merged into few axis-aligned rectangles (for the physics engine).
@@ -70,6 +76,7 @@ class StaticGrid {
   std::vector<uint8_t> blocked_;        // 1 = blocked
   std::vector<float> clearance_;        // cells, centre of a free cell to the nearest blocked centre
   std::vector<int32_t> nearest_index_;  // index of the nearest blocked cell (row*width+col), -1 if none
+  std::vector<Rect> rects_;             // blocked cells merged into rectangles
 };
 
 }  // namespace dln::sim

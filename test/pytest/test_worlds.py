@@ -1,0 +1,341 @@
+"""Tests of the simulated worlds: maps, suites (paper Table I), the scenario generator,
+the renderer and the scripts/scenarios command line.
+
+    PYTHONPATH=/work/main /usr/bin/python3 -m pytest test/pytest/test_worlds.py
+
+Set DLN_FULL_WORLD_TESTS=1 to compare all 1364 E4 train scenarios with the E4 test ones
+(about a minute more); by default the first 200 train scenarios are compared.
+"""
+import math
+import os
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+if REPO not in sys.path:
+    sys.path.insert(0, REPO)
+
+from worlds import generator as gen  # noqa: E402
+
+MAPS = {  # name: (width cells, height cells, inside width m, inside height m)
+    "foyer": (512, 412, 25.0, 20.0),
+    "lab": (408, 308, 20.0, 15.0),
+}
+TABLE_I = {  # suite: (map, G, SP, MP, train, test)
+    "E1": ("foyer", 8, 0, 0, 42, 0),
+    "E2": ("foyer", 12, 0, 0, 17, 0),
+    "E3": ("foyer", 6, 3, 2, 23, 0),
+    "E4": ("foyer", 3, 2, 3, 1364, 100),
+    "E5": ("foyer", 1, 1, 1, 0, 100),
+    "E6": ("foyer", 8, 3, 3, 0, 50),
+    "E7": ("lab", 8, 3, 3, 0, 50),
+}
+# points that must be reachable by the robot: the middle of every room and area
+PROBES = {
+    "foyer": [(12.8, 10.0), (2.0, 12.0), (1.5, 8.5), (2.5, 15.6), (12.8, 1.2), (24.5, 14.0),
+              (13.0, 19.3), (23.5, 18.5), (23.0, 1.0), (8.0, 18.0)],
+    "lab": [(10.0, 7.6), (1.8, 3.0), (5.2, 4.0), (7.3, 3.0), (10.0, 0.9), (10.0, 3.1),
+            (12.3, 5.3), (16.0, 7.0), (16.4, 3.7), (19.5, 2.0), (0.9, 9.9), (3.0, 14.2),
+            (5.1, 11.8), (10.0, 9.6), (10.1, 13.0), (10.0, 14.4), (15.0, 9.6),
+            (18.0, 10.4), (16.2, 13.2)],
+}
+SAMPLE = 10   # scenarios per (suite, split) checked in detail
+
+
+def _split_names():
+    return [(s, sp) for s, v in TABLE_I.items() for sp, n in (("train", v[4]), ("test", v[5]))
+            if n > 0]
+
+
+@pytest.fixture(scope="session")
+def samples():
+    return {(s, sp): gen.generate_suite(s, sp, limit=SAMPLE) for s, sp in _split_names()}
+
+
+# ----------------------------------------------------------------------------- maps
+
+@pytest.mark.parametrize("name", sorted(MAPS))
+def test_map_files_load(name):
+    with open(os.path.join(gen.MAPS_DIR, name + ".yaml")) as f:
+        meta = yaml.safe_load(f)
+    assert meta["image"] == name + ".pgm"
+    assert meta["resolution"] == 0.05
+    assert meta["origin"] == [0.0, 0.0, 0.0]
+    assert meta["negate"] == 0
+    assert meta["occupied_thresh"] == 0.65
+    assert meta["free_thresh"] == 0.196
+    assert meta.get("mode", "trinary") == "trinary"
+    img = cv2.imread(os.path.join(gen.MAPS_DIR, meta["image"]), cv2.IMREAD_UNCHANGED)
+    w, h, _, _ = MAPS[name]
+    assert img.shape == (h, w) and img.dtype == np.uint8
+    assert set(np.unique(img).tolist()) == {0, 254}
+    grid = gen.load_map(name)
+    assert (grid.w, grid.h) == (w, h)
+    assert abs(grid.width_m - w * 0.05) < 1e-9 and abs(grid.height_m - h * 0.05) < 1e-9
+
+
+@pytest.mark.parametrize("name", sorted(MAPS))
+def test_map_inside_size(name):
+    """The free inside spans the documented size (walls along the image border)."""
+    grid = gen.load_map(name)
+    iy, ix = np.nonzero(grid.free)
+    _, _, wi, hi = MAPS[name]
+    assert abs((ix.max() - ix.min() + 1) * grid.res - wi) < 0.051
+    assert abs((iy.max() - iy.min() + 1) * grid.res - hi) < 0.051
+
+
+@pytest.mark.parametrize("name", sorted(MAPS))
+def test_map_borders_closed(name):
+    free = gen.load_map(name).free
+    assert not free[0, :].any() and not free[-1, :].any()
+    assert not free[:, 0].any() and not free[:, -1].any()
+
+
+def test_make_maps_reproducible(tmp_path):
+    subprocess.run(["/usr/bin/python3", os.path.join(REPO, "worlds", "make_maps.py"),
+                    "--out", str(tmp_path)], check=True, capture_output=True)
+    for name in MAPS:
+        for ext in (".yaml", ".pgm"):
+            with open(os.path.join(gen.MAPS_DIR, name + ext), "rb") as a, \
+                    open(os.path.join(str(tmp_path), name + ext), "rb") as b:
+                assert a.read() == b.read(), "committed %s%s is stale: run worlds/make_maps.py" \
+                    % (name, ext)
+
+
+@pytest.mark.parametrize("name", sorted(MAPS))
+def test_free_space_admits_robot(name):
+    """With walls inflated by 0.5 m, one connected region holds (nearly) all the space the
+    robot fits in, and every room/area probe point lies in it: every door and aisle that
+    matters admits the robot (circumscribed radius 0.45 m)."""
+    grid = gen.load_map(name)
+    free = grid.robot_free
+    n, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
+    counts = np.bincount(labels.ravel())[1:]
+    assert counts.max() >= 0.97 * free.sum()
+    for x, y in PROBES[name]:
+        ix, iy = grid.cell(x, y)
+        assert grid.main[iy, ix], "%s: (%.1f, %.1f) not reachable by the robot" % (name, x, y)
+
+
+# ----------------------------------------------------------------------------- suites
+
+def test_suite_counts_match_table_1():
+    s = gen.suites()
+    assert list(s) == list(TABLE_I)
+    for name, (m, g, sp, mp, tr, te) in TABLE_I.items():
+        v = s[name]
+        assert (v["map"], v["obstacles"], v["static_people"], v["moving_people"],
+                v["train"], v["test"]) == (m, g, sp, mp, tr, te), name
+        assert len(gen.suite_seeds(name, "train")) == tr
+        assert len(gen.suite_seeds(name, "test")) == te
+    assert sum(v[4] for v in TABLE_I.values()) == 1446
+
+
+@pytest.mark.parametrize("suite", sorted(TABLE_I))
+def test_train_test_seeds_disjoint(suite):
+    tr, te = gen.suite_seeds(suite, "train"), gen.suite_seeds(suite, "test")
+    assert not set(tr) & set(te)
+    assert all(isinstance(x, int) and x >= 0 for x in tr + te)
+    assert len(set(tr)) == len(tr) and len(set(te)) == len(te)
+    # and the random streams differ: no test seed re-uses a train stream
+    first = {tuple(gen.stable_rng(suite, x).integers(0, 2 ** 62, 2)) for x in tr}
+    assert not first & {tuple(gen.stable_rng(suite, x).integers(0, 2 ** 62, 2)) for x in te}
+
+
+def _key(scn):
+    return (tuple(scn["start"]), tuple(scn["goal"]),
+            tuple((o["type"], tuple(o["center"])) for o in scn["obstacles"]))
+
+
+def test_e4_test_scenarios_differ_from_train():
+    n = None if os.environ.get("DLN_FULL_WORLD_TESTS") else 200
+    train = {_key(s) for s in gen.generate_suite("E4", "train", limit=n)}
+    test = gen.generate_suite("E4", "test")
+    assert len(test) == 100
+    for s in test:
+        assert _key(s) not in train, s["name"]
+        # not even the same start/goal pair
+        assert all((s["start"][:2], s["goal"]) != (list(k[0][:2]), list(k[1])) for k in train)
+
+
+# ----------------------------------------------------------------------------- generator
+
+def test_deterministic():
+    for suite, seed in (("E1", 3), ("E4", 17), ("E4", 100017), ("E7", 100001)):
+        a = gen.generate(suite, seed, name="x")
+        gen.generate("E6", 100005)          # unrelated work in between changes nothing
+        b = gen.generate(suite, seed, name="x")
+        assert a == b
+        assert yaml.safe_load(gen.scenario_yaml(a)) == a
+    assert gen.generate("E4", 5) != gen.generate("E4", 6)
+    assert gen.generate("E4", 5)["start"] != gen.generate("E3", 5)["start"]
+
+
+def test_generate_suite_names_and_seeds(samples):
+    for (suite, split), scns in samples.items():
+        seeds = gen.suite_seeds(suite, split)[:SAMPLE]
+        assert [s["seed"] for s in scns] == seeds
+        assert [s["name"] for s in scns] == ["%s_%s_%05d" % (suite, split, i)
+                                             for i in range(len(seeds))]
+        assert all(s["suite"] == suite and s["map"] == TABLE_I[suite][0] for s in scns)
+
+
+@pytest.mark.parametrize("suite,split", _split_names())
+def test_scenario_properties(samples, suite, split):
+    m, n_obs, n_sp, n_mp, _, _ = TABLE_I[suite]
+    grid = gen.load_map(m)
+    for scn in samples[(suite, split)]:
+        name = scn["name"]
+        gen.validate_scenario(scn, name)
+        assert scn["time_limit"] == 90.0
+        start, goal = scn["start"][:2], scn["goal"]
+        assert -math.pi <= scn["start"][2] <= math.pi
+        d = math.hypot(goal[0] - start[0], goal[1] - start[1])
+        assert 8.0 <= d <= 20.0, name
+        assert grid.clearance_at([start, goal]).min() >= 0.7, name
+        assert gen.reachable(scn), name
+        route = gen.robot_route(scn)
+        assert route is not None and gen.polyline_length(route) <= 40.0, name
+
+        # obstacles: count, size class, not in walls, not on start/goal, near the route
+        obs = scn["obstacles"]
+        assert len(obs) == n_obs, name
+        route0 = gen.static_route(scn)
+        occ = np.zeros_like(grid.occ)
+        for o in obs:
+            if o["type"] == "box":
+                assert all(0.5 <= v <= 0.75 for v in o["size"]), name
+            else:
+                assert o["type"] == "cylinder"
+                assert 0.25 <= o["radius"] <= 0.375 and 0.5 <= o["height"] <= 0.75, name
+            assert gen.obstacle_distance(o, [start, goal]).min() >= 1.0, name
+            assert gen.polyline_distance(route0, [o["center"]])[0] <= 2.0 + 1e-6, name
+            gen._mark_obstacle(grid, occ, o, 0.0)
+        assert not (occ & grid.occ).any(), "%s: obstacle inside a wall" % name
+
+        # people: counts, groups, positions
+        statics = [p for p in scn["people"] if p.get("static")]
+        walkers = [p for p in scn["people"] if not p.get("static")]
+        assert len(statics) == n_sp and len(walkers) == n_mp, name
+        groups = {}
+        for p in statics:
+            assert set(p) == {"start", "static", "group"}
+            groups.setdefault(p["group"], []).append(p["start"])
+            assert math.dist(p["start"], start) >= 1.5 and math.dist(p["start"], goal) >= 1.5
+            assert grid.clearance_at([p["start"]])[0] >= 0.35, name
+            assert all(gen.obstacle_distance(o, [p["start"]])[0] >= 0.35 for o in obs), name
+        assert sorted(groups) == list(range(len(groups)))
+        assert all(1 <= len(v) <= 3 for v in groups.values())
+        if statics:
+            route_obs = gen.obstacle_route(scn)
+            for members in groups.values():
+                c = np.mean(np.asarray(members), axis=0)
+                assert 0.69 <= gen.polyline_distance(route_obs, [c])[0] <= 2.51, name
+        for p in walkers:
+            assert set(p) == {"start", "waypoints", "speed", "loop"}
+            assert p["loop"] is True and 0.9 <= p["speed"] <= 1.5
+            b, a = p["waypoints"]
+            seg = gen.segment_points(a, b, 0.025)
+            assert gen.walk_clearance(grid, obs, seg).min() >= 0.35, name
+            assert gen.segment_distance(a, b, [start])[0] >= 1.5, name
+            assert gen.segment_distance(a, b, [goal])[0] >= 1.0, name
+            assert gen.segment_distance(a, b, [p["start"]])[0] < 1e-2, name
+            # the walking route crosses the robot's route, one end on each side
+            assert gen.polylines_intersect(np.asarray([a, b]), route, tol=1e-2), name
+            assert gen.polylines_intersect(gen.walking_polyline(p), route, tol=1e-2), name
+
+
+def test_yaml_files_round_trip(tmp_path):
+    scns = gen.generate_suite("E6", "test", limit=3)
+    paths = gen.write_scenarios(scns, str(tmp_path))
+    assert [os.path.basename(p) for p in paths] == ["E6_test_%05d.yaml" % i for i in range(3)]
+    for p, s in zip(paths, scns):
+        assert gen.load_scenario(p) == s
+        with open(p) as f:
+            raw = yaml.safe_load(f)
+        assert set(raw) <= set(gen.SCENARIO_KEYS)
+
+
+def test_validation_rejects_bad_scenarios(tmp_path):
+    good = gen.generate("E5", 100000, name="E5_test_00000")
+    for bad in ({**good, "colour": 1}, {k: v for k, v in good.items() if k != "goal"},
+                {**good, "seed": -1}, {**good, "start": [1, 2]},
+                {**good, "people": [{"start": [1, 2], "static": False, "group": 0}]}):
+        with pytest.raises(gen.ScenarioError):
+            gen.validate_scenario(bad)
+    with pytest.raises(gen.ScenarioError):
+        gen.load_scenario(str(tmp_path / "missing.yaml"))
+
+
+# ----------------------------------------------------------------------------- render + CLI
+
+def test_render_writes_png(tmp_path):
+    from worlds import render
+    out = str(tmp_path / "e6.png")
+    render.render_scenario(gen.generate("E6", 100000, name="E6_test_00000"), out)
+    with open(out, "rb") as f:
+        data = f.read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10000
+
+
+def _cli(*args):
+    env = dict(os.environ, PYTHONPATH=REPO)
+    return subprocess.run([os.path.join(REPO, "scripts", "scenarios")] + list(args),
+                          capture_output=True, text=True, env=env, timeout=120)
+
+
+def test_cli_list():
+    r = _cli("list")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    for suite, v in TABLE_I.items():
+        row = next(l for l in lines if l.startswith(suite + " "))
+        assert row.split()[1:7] == [v[0]] + [str(x) for x in v[1:]]
+    assert "1446 train, 300 test" in lines[-1]
+
+
+def test_cli_generate_and_render(tmp_path):
+    out = tmp_path / "gen"
+    r = _cli("generate", "--suite", "E7", "--split", "test", "--out", str(out), "--limit", "2")
+    assert r.returncode == 0, r.stderr
+    assert len(r.stdout.strip().splitlines()) == 1 and "wrote 2 scenarios" in r.stdout
+    files = sorted(os.listdir(str(out)))
+    assert files == ["E7_test_00000.yaml", "E7_test_00001.yaml"]
+    png = tmp_path / "x.png"
+    r = _cli("render", str(out / files[0]), "--out", str(png))
+    assert r.returncode == 0, r.stderr
+    assert png.stat().st_size > 10000
+
+
+def test_cli_bad_input(tmp_path):
+    missing = str(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("start: [1, 2\ngoal: {\n")
+    unknown = tmp_path / "unknown.yaml"
+    unknown.write_text("map: foyer\nseed: 1\nstart: [1, 1, 0]\ngoal: [9, 9]\nfoo: 1\n")
+    for path in (missing, str(bad), str(unknown), str(tmp_path)):
+        r = _cli("render", path, "--out", str(tmp_path / "o.png"))
+        assert r.returncode == 1, (path, r.stdout, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert path in r.stderr and "Traceback" not in r.stderr
+    r = _cli("generate", "--suite", "E9", "--split", "test")
+    assert r.returncode == 1 and "E9" in r.stderr and "Traceback" not in r.stderr
+
+
+SCENARIO_CHECK = os.path.join(REPO, "build", "bin", "scenario_check")
+
+
+def test_scenario_check_accepts_generated_files(tmp_path):
+    if not os.access(SCENARIO_CHECK, os.X_OK):
+        pytest.skip("build/bin/scenario_check not built")
+    scns = [gen.generate(s, sd, name="%s_%d" % (s, sd))
+            for s, sd in (("E1", 0), ("E4", 100000), ("E6", 100001), ("E7", 100002))]
+    for p in gen.write_scenarios(scns, str(tmp_path)):
+        r = subprocess.run([SCENARIO_CHECK, p], capture_output=True, text=True, timeout=60,
+                           cwd=REPO)
+        assert r.returncode == 0 and "OK" in r.stdout, (p, r.stdout, r.stderr)
