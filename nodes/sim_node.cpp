@@ -17,6 +17,7 @@
 #include <tf2_msgs/TFMessage.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -93,6 +94,18 @@ class SimNode {
       }
       world_->setCommand(last_v_, last_w_);
       world_->step();
+      ++total_ticks_;
+      if (total_ticks_ == kWarmupTicks) warm_wall_ = ros::WallTime::now();
+    }
+    if (total_ticks_ > kWarmupTicks) {
+      const double wall = (ros::WallTime::now() - warm_wall_).toSec();
+      const double simulated = (total_ticks_ - kWarmupTicks) * params_.sim.control_period;
+      // rosconsole is shut down with the node by now: plain stdout.
+      std::printf("sim_node: %lu ticks; after the first %lu: %.1f s simulated in %.2f s wall, real-time factor %.1f, "
+               "missed deadlines %u\n",
+               static_cast<unsigned long>(total_ticks_), static_cast<unsigned long>(kWarmupTicks), simulated, wall,
+               simulated / std::max(wall, 1e-9), missed_deadlines_);
+      std::fflush(stdout);
     }
   }
 
@@ -289,6 +302,9 @@ class SimNode {
   uint64_t commands_received_ = 0;
   double last_v_ = 0.0, last_w_ = 0.0;
   bool reload_requested_ = false;
+  static constexpr uint64_t kWarmupTicks = 20;  // excluded from the real-time factor (connections settle)
+  uint64_t total_ticks_ = 0;
+  ros::WallTime warm_wall_;
 };
 
 }  // namespace

@@ -71,6 +71,10 @@ def cmd_generate(args):
 
 def cmd_render(args):
     scn = generator.load_scenario(args.scenario)
+    try:
+        generator.load_map(scn["map"])
+    except generator.ScenarioError as e:
+        raise generator.ScenarioError("%s: map: %s" % (args.scenario, e))
     from worlds import render      # matplotlib only when rendering
     out = args.out or os.path.splitext(args.scenario)[0] + ".png"
     d = os.path.dirname(out)

@@ -331,20 +331,6 @@ def _segment_free(grid, free, a, b):
     return bool(free[iy, ix].all())
 
 
-def _corners(cells):
-    """Drops the cells of a grid path that lie on a straight run (keeps the turns)."""
-    if len(cells) < 3:
-        return list(cells)
-    out = [cells[0]]
-    for i in range(1, len(cells) - 1):
-        d0 = (cells[i][0] - cells[i - 1][0], cells[i][1] - cells[i - 1][1])
-        d1 = (cells[i + 1][0] - cells[i][0], cells[i + 1][1] - cells[i][1])
-        if d0 != d1:
-            out.append(cells[i])
-    out.append(cells[-1])
-    return out
-
-
 def _string_pull(grid, free, pts):
     """Shortcutting of a polyline while segments stay inside `free`: from each kept
     point, the farthest later point it sees (doubling, then bisection)."""
@@ -912,8 +898,9 @@ def validate_scenario(scn, where="<scenario>"):
         if not _vec(p.get("start"), 2):
             bad(f + ".start", "must be [x, y]")
         if p.get("static"):
-            if "group" in p and not (isinstance(p["group"], int) and not isinstance(p["group"], bool)):
-                bad(f + ".group", "must be an integer")
+            g = p.get("group", 0)
+            if not isinstance(g, int) or isinstance(g, bool) or g < -1:
+                bad(f + ".group", "must be an integer >= -1 (-1: no group)")
         else:
             if "group" in p:
                 bad(f + ".group", "only static people have a group")

@@ -14,7 +14,6 @@ Geometry is described in metres (x right, y up). A cell is occupied when its cen
 inside a shape. See worlds/README.md for a description of each map.
 """
 import argparse
-import math
 import os
 
 import numpy as np

@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt                     # noqa: E402
 from matplotlib import patches                      # noqa: E402
+from matplotlib import patheffects                  # noqa: E402
 from matplotlib.lines import Line2D                 # noqa: E402
 import numpy as np                                  # noqa: E402
 
@@ -18,6 +19,7 @@ from worlds import generator                        # noqa: E402
 
 GROUP_COLORS = ["#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
 WALK_COLORS = ["#d62728", "#ff7f0e", "#2ca02c", "#1f77b4", "#e6ab02", "#a6761d"]
+HALO = [patheffects.withStroke(linewidth=2.5, foreground="white")]
 
 
 def _box_corners(o):
@@ -74,7 +76,8 @@ def render_scenario(scn, out_path, dpi=110, show_route=True):
                                         lw=0.8, zorder=5))
         c = np.mean(np.asarray(members), axis=0)
         ax.text(c[0], c[1] + 0.75, "g%d" % gid if gid >= 0 else "s", color=col,
-                ha="center", va="bottom", fontsize=8, fontweight="bold", zorder=7)
+                ha="center", va="bottom", fontsize=8, fontweight="bold", zorder=7,
+                path_effects=HALO)
 
     k = 0
     for i, p in enumerate(people):
@@ -93,7 +96,7 @@ def render_scenario(scn, out_path, dpi=110, show_route=True):
         speed = p.get("speed", 0.0)
         ax.text(p["start"][0] + 0.35, p["start"][1] + 0.35,
                 "p%d %s" % (i, ("%.2g m/s" % speed) if speed else "sim speed"),
-                color=col, fontsize=7, fontweight="bold", zorder=7)
+                color=col, fontsize=7, fontweight="bold", zorder=7, path_effects=HALO)
 
     sx, sy, syaw = scn["start"]
     ax.add_patch(patches.Circle((sx, sy), generator.ROBOT_RADIUS, fc="#4a90d9", ec="#0b3d91",
@@ -108,7 +111,7 @@ def render_scenario(scn, out_path, dpi=110, show_route=True):
     bx, by = ox + 0.6, oy + 0.55
     ax.plot([bx, bx + 5.0], [by, by], "-", color="#0b3d91", lw=3, solid_capstyle="butt", zorder=9)
     ax.text(bx + 2.5, by + 0.15, "5 m", ha="center", va="bottom", fontsize=8, color="#0b3d91",
-            zorder=9)
+            zorder=9, path_effects=HALO)
 
     ax.set_xlim(ox, ox + W)
     ax.set_ylim(oy, oy + H)
@@ -122,10 +125,11 @@ def render_scenario(scn, out_path, dpi=110, show_route=True):
     n_walk = len(people) - n_static
     dist = math.hypot(gx - sx, gy - sy)
     title = scn.get("name") or "%s seed %d" % (scn.get("suite", "scenario"), scn["seed"])
-    ax.set_title("%s   (map %s, seed %d)\n%d obstacles, %d static people in %d groups, "
+    ax.set_title("%s   (map %s, seed %d)\n%d obstacles, %d static people in %d group%s, "
                  "%d walking, start-goal %.1f m, time limit %.0f s"
                  % (title, scn["map"], scn["seed"], len(scn.get("obstacles", []) or []),
-                    n_static, len(groups), n_walk, dist, scn.get("time_limit", 90.0)),
+                    n_static, len(groups), "" if len(groups) == 1 else "s", n_walk, dist,
+                    scn.get("time_limit", 90.0)),
                  fontsize=10)
     handles = [
         Line2D([], [], marker="o", ls="", mfc="#4a90d9", mec="#0b3d91", ms=9, label="robot start"),

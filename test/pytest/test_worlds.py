@@ -335,7 +335,9 @@ def test_scenario_check_accepts_generated_files(tmp_path):
         pytest.skip("build/bin/scenario_check not built")
     scns = [gen.generate(s, sd, name="%s_%d" % (s, sd))
             for s, sd in (("E1", 0), ("E4", 100000), ("E6", 100001), ("E7", 100002))]
-    for p in gen.write_scenarios(scns, str(tmp_path)):
-        r = subprocess.run([SCENARIO_CHECK, p], capture_output=True, text=True, timeout=60,
-                           cwd=REPO)
-        assert r.returncode == 0 and "OK" in r.stdout, (p, r.stdout, r.stderr)
+    paths = gen.write_scenarios(scns, str(tmp_path))
+    r = subprocess.run([SCENARIO_CHECK, "--map-dir", gen.MAPS_DIR] + paths, capture_output=True,
+                       text=True, timeout=60, cwd=REPO)
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    for p in paths:
+        assert "OK " + p in r.stdout.splitlines(), (p, r.stdout, r.stderr)
