@@ -95,6 +95,7 @@ class SimNode {
       world_->setCommand(last_v_, last_w_);
       world_->step();
       ++total_ticks_;
+      if (params_.exit_at_episode_end && episodeOver()) break;
       if (total_ticks_ == kWarmupTicks) warm_wall_ = ros::WallTime::now();
     }
     if (total_ticks_ > kWarmupTicks) {
@@ -112,6 +113,20 @@ class SimNode {
  private:
   ros::Time clockTime() const {
     return ros::Time(params_.clock_start + clock_offset_ + (world_ ? world_->time() : 0.0));
+  }
+
+  // DESIGN §6: an episode ends at the goal (0.5 m), on a tip-over, or at the time limit.
+  bool episodeOver() {
+    const dln::sim::RobotState r = world_->robotState();
+    const auto& goal = world_->scenario().goal;
+    const char* outcome = nullptr;
+    if (std::hypot(r.x - goal.x, r.y - goal.y) < params_.goal_tolerance) outcome = "reached the goal";
+    else if (r.tipped) outcome = "tipped over";
+    else if (world_->time() >= world_->scenario().time_limit) outcome = "time limit";
+    if (!outcome) return false;
+    std::printf("sim_node: episode %u ended: %s after %.1f s\n", episode_, outcome, world_->time());
+    std::fflush(stdout);
+    return true;
   }
 
   void startEpisode(const std::string& path) {

@@ -24,6 +24,8 @@ struct SimNodeParams {
   double controller_settle_time = 0.3; // wall s after the controller appears
   double rate_factor = 1.0;            // free-running: sim seconds per wall second
   double tracking_radius = 10.0;       // m, people within it are published on tracked_persons
+  bool exit_at_episode_end = false;    // exit (status 0) when the episode ends (goal, tip-over, time limit)
+  double goal_tolerance = 0.5;         // m, DESIGN §6
   double clock_start = 1.0;            // s, ROS time of the first tick (0 means "unset" to ROS)
   std::string map_frame = "map", odom_frame = "odom", base_frame = "base_link", laser_frame = "laser";
   sim::SimConfig sim;
@@ -53,6 +55,8 @@ inline SimNodeParams readSimNodeParams(ros::NodeHandle& pnh) {
   pnh.param("rate_factor", p.rate_factor, p.rate_factor);
   pnh.param("tracking_radius", p.tracking_radius, p.tracking_radius);
   pnh.param("clock_start", p.clock_start, p.clock_start);
+  pnh.param("exit_at_episode_end", p.exit_at_episode_end, p.exit_at_episode_end);
+  pnh.param("goal_tolerance", p.goal_tolerance, p.goal_tolerance);
   pnh.param("map_frame", p.map_frame, p.map_frame);
   pnh.param("odom_frame", p.odom_frame, p.odom_frame);
   pnh.param("base_frame", p.base_frame, p.base_frame);
