@@ -81,6 +81,7 @@ target_include_directories(dln_msgs INTERFACE ${DLN_MSG_INCLUDE_DIR})
 add_subdirectory(src/scenario)
 add_subdirectory(src/social_force)
 add_subdirectory(src/sim)
+add_subdirectory(src/planning)
 
 # ---- ROS nodes and tools -----------------------------------------------------------
 add_subdirectory(nodes)

@@ -95,7 +95,14 @@ class SimNode {
       world_->setCommand(last_v_, last_w_);
       world_->step();
       ++total_ticks_;
-      if (params_.exit_at_episode_end && episodeOver()) break;
+      if (params_.exit_at_episode_end && episodeOver()) {
+        publishTick();  // the final state belongs in the record too
+        // roscpp sends asynchronously: linger so the last messages leave before exit.
+        const ros::WallTime linger = ros::WallTime::now() + ros::WallDuration(0.3);
+        while (ros::ok() && ros::WallTime::now() < linger)
+          ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.01));
+        break;
+      }
       if (total_ticks_ == kWarmupTicks) warm_wall_ = ros::WallTime::now();
     }
     if (total_ticks_ > kWarmupTicks) {
@@ -178,7 +185,10 @@ class SimNode {
     ROS_INFO("sim_node: lockstep: waiting for a cmd_vel publisher");
     rosgraph_msgs::Clock clock;
     clock.clock = clockTime();
-    while (ros::ok() && cmd_sub_.getNumPublishers() == 0) {
+    // A recorder that must see every tick asks for it with ~min_state_subscribers.
+    while (ros::ok() && (cmd_sub_.getNumPublishers() == 0 ||
+                         static_cast<int>(state_pub_.getNumSubscribers()) < params_.min_state_subscribers ||
+                         static_cast<int>(scan_pub_.getNumSubscribers()) < params_.min_state_subscribers)) {
       clock_pub_.publish(clock);  // lets use_sim_time nodes start up
       ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.05));
     }

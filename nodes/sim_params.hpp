@@ -22,6 +22,7 @@ struct SimNodeParams {
   double lockstep_timeout = 1.0;       // wall s to wait for cmd_vel before a missed deadline
   bool wait_for_controller = true;     // lockstep: do not tick before a cmd_vel publisher exists
   double controller_settle_time = 0.3; // wall s after the controller appears
+  int min_state_subscribers = 0;       // lockstep: also wait for this many subscribers of sim/state and scan
   double rate_factor = 1.0;            // free-running: sim seconds per wall second
   double tracking_radius = 10.0;       // m, people within it are published on tracked_persons
   bool exit_at_episode_end = false;    // exit (status 0) when the episode ends (goal, tip-over, time limit)
@@ -52,6 +53,7 @@ inline SimNodeParams readSimNodeParams(ros::NodeHandle& pnh) {
   pnh.param("lockstep_timeout", p.lockstep_timeout, p.lockstep_timeout);
   pnh.param("wait_for_controller", p.wait_for_controller, p.wait_for_controller);
   pnh.param("controller_settle_time", p.controller_settle_time, p.controller_settle_time);
+  pnh.param("min_state_subscribers", p.min_state_subscribers, p.min_state_subscribers);
   pnh.param("rate_factor", p.rate_factor, p.rate_factor);
   pnh.param("tracking_radius", p.tracking_radius, p.tracking_radius);
   pnh.param("clock_start", p.clock_start, p.clock_start);

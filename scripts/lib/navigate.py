@@ -72,9 +72,10 @@ def main():
             if os.path.exists(bag_path):
                 os.remove(bag_path)
             stack.start("rosbag", ["rosbag", "record", "-O", bag_path, "--lz4", *TOPICS])
-            time.sleep(1.5)  # let the recorder subscribe before the first tick
+        # In lockstep the sim waits until the recorder is connected, so the bag holds every tick.
         sim = stack.node("sim", "sim_node", {"scenario": scenario, "map_dirs": os.path.join(REPO, "worlds", "maps"),
                                              "exit_at_episode_end": "true",
+                                             "min_state_subscribers": 0 if args.no_record else 1,
                                              "lockstep": "false" if args.realtime else "true"})
         stack.node("controller", "trivial_controller_node", {"v": 0.4})
         last_report = time.time()
@@ -103,7 +104,7 @@ def main():
         print(f"navigate: the bag {bag_path} holds no sim/state messages", file=sys.stderr)
         return 1
     goal_dist = math.hypot(state.goal.x - state.robot_pose.position.x, state.goal.y - state.robot_pose.position.y)
-    print(f"navigate: {ticks} ticks ({ticks * 0.1:.1f} s simulated) in {wall:.1f} s wall")
+    print(f"navigate: {ticks} ticks recorded ({state.tick * 0.1:.1f} s simulated) in {wall:.1f} s wall")
     print(f"navigate: distance travelled {distance:.2f} m, final distance to goal {goal_dist:.2f} m, "
           f"contact events {state.contact_events}, tipped {'yes' if state.tipped else 'no'}, "
           f"closest person {min_person:.2f} m, missed deadlines {state.missed_deadlines}")

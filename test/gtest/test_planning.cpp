@@ -1,0 +1,272 @@
+// Tests of the global planning core: Dijkstra against a brute-force reference, inflation,
+// the down-sampled plan G and the sub-goal.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "dln/planning/global_path.hpp"
+#include "dln/scenario/scenario.hpp"
+
+using namespace dln::planning;
+
+namespace {
+
+// Bellman-Ford style relaxation until nothing changes: slow, obviously correct, with the
+// same edge rules as Dijkstra (8-connected, no corner cutting, weight of the entered cell).
+std::vector<uint32_t> bruteForce(const CostGrid& g, const Cell& start, const Dijkstra& dj) {
+  const int w = g.width(), h = g.height();
+  std::vector<uint32_t> dist(static_cast<size_t>(w) * h, Dijkstra::kUnreached);
+  dist[g.index(start)] = 0;
+  bool changed = true;
+  while (changed) {
+    changed = false;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const uint32_t du = dist[g.index({x, y})];
+        if (du == Dijkstra::kUnreached) continue;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            if (!dx && !dy) continue;
+            const Cell v{x + dx, y + dy};
+            if (!g.traversable(v)) continue;
+            const bool diag = dx && dy;
+            if (diag && (!g.traversable({x + dx, y}) || !g.traversable({x, y + dy}))) continue;
+            const uint32_t nd = du + dj.edgeWeight(g, v, diag);
+            if (nd < dist[g.index(v)]) {
+              dist[g.index(v)] = nd;
+              changed = true;
+            }
+          }
+        }
+      }
+    }
+  }
+  return dist;
+}
+
+CostGrid randomGrid(int w, int h, uint64_t seed, bool equal_costs) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::uniform_int_distribution<int> band(0, 252);
+  std::vector<uint8_t> costs(static_cast<size_t>(w) * h);
+  for (auto& c : costs) c = u(rng) < 0.25 ? CostGrid::kObstacle : (equal_costs ? 0 : band(rng));
+  costs[0] = 0;
+  return CostGrid::fromCosts(w, h, 0.05, costs);
+}
+
+OccupancyGrid emptyMap(int w, int h) {
+  OccupancyGrid g;
+  g.width = w;
+  g.height = h;
+  g.resolution = 0.05;
+  g.data.assign(static_cast<size_t>(w) * h, 0);
+  return g;
+}
+
+// An L-shaped path: along x from (0,0) to (10,0), then up to (10,6), at 0.05 m spacing.
+std::vector<Point> lPath() {
+  std::vector<Point> p;
+  for (int i = 0; i <= 200; ++i) p.push_back({i * 0.05, 0.0});
+  for (int i = 1; i <= 120; ++i) p.push_back({10.0, i * 0.05});
+  return p;
+}
+
+double arcBetween(const std::vector<Point>& path, size_t a, size_t b) {
+  double s = 0.0;
+  for (size_t i = a + 1; i <= b; ++i) s += std::hypot(path[i].x - path[i - 1].x, path[i].y - path[i - 1].y);
+  return s;
+}
+
+size_t indexOf(const std::vector<Point>& path, const Point& p) {
+  for (size_t i = 0; i < path.size(); ++i)
+    if (path[i].x == p.x && path[i].y == p.y) return i;
+  return SIZE_MAX;
+}
+
+}  // namespace
+
+TEST(Dijkstra, MatchesBruteForceOnRandomGridsWithEqualCosts) {
+  Dijkstra dj;
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    const CostGrid g = randomGrid(17, 13, seed, true);
+    const auto expected = bruteForce(g, {0, 0}, dj);
+    const auto actual = dj.costToCome(g, {0, 0});
+    ASSERT_EQ(expected, actual) << "seed " << seed;
+  }
+}
+
+TEST(Dijkstra, MatchesBruteForceWithBandCosts) {
+  Dijkstra dj;
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
+    const CostGrid g = randomGrid(15, 15, 100 + seed, false);
+    ASSERT_EQ(bruteForce(g, {0, 0}, dj), dj.costToCome(g, {0, 0})) << "seed " << seed;
+  }
+}
+
+TEST(Dijkstra, PathIsConnectedTraversableAndOptimal) {
+  Dijkstra dj;
+  int planned = 0;
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    const CostGrid g = randomGrid(25, 25, 200 + seed, false);
+    const auto ctc = dj.costToCome(g, {0, 0});
+    for (const Cell goal : {Cell{24, 24}, Cell{12, 20}, Cell{20, 3}}) {
+      const auto path = dj.plan(g, {0, 0}, goal);
+      if (!g.traversable(goal) || ctc[g.index(goal)] == Dijkstra::kUnreached) {
+        EXPECT_TRUE(path.empty());
+        continue;
+      }
+      ASSERT_FALSE(path.empty());
+      EXPECT_EQ(path.front(), (Cell{0, 0}));
+      EXPECT_EQ(path.back(), goal);
+      uint32_t total = 0;
+      for (size_t i = 1; i < path.size(); ++i) {
+        const int dx = path[i].x - path[i - 1].x, dy = path[i].y - path[i - 1].y;
+        ASSERT_LE(std::abs(dx), 1);
+        ASSERT_LE(std::abs(dy), 1);
+        ASSERT_TRUE(g.traversable(path[i]));
+        total += dj.edgeWeight(g, path[i], dx && dy);
+      }
+      EXPECT_EQ(total, ctc[g.index(goal)]);
+      ++planned;
+    }
+  }
+  EXPECT_GT(planned, 20);
+}
+
+TEST(Dijkstra, NoCornerCutting) {
+  // Two obstacles touching diagonally: the diagonal gap between them is closed.
+  std::vector<uint8_t> costs(9, 0);
+  costs[1] = CostGrid::kObstacle;  // (1,0)
+  costs[3] = CostGrid::kObstacle;  // (0,1)
+  const CostGrid g = CostGrid::fromCosts(3, 3, 0.05, costs);
+  Dijkstra dj;
+  EXPECT_TRUE(dj.plan(g, {0, 0}, {2, 2}).empty());
+}
+
+TEST(CostGrid, InflationDistances) {
+  OccupancyGrid map = emptyMap(81, 81);
+  map.data[40 * 81 + 40] = 100;  // one obstacle cell in the middle
+  map.data[0] = -1;               // one unknown cell in a corner
+  CostGridConfig config;          // radius 0.45, band 1.0, scaling 3.0
+  const CostGrid g(map, config);
+  for (int y = 0; y < 81; ++y) {
+    for (int x = 0; x < 81; ++x) {
+      const double d = std::hypot(x - 40, y - 40) * 0.05;
+      const double d_unknown = std::hypot(x, y) * 0.05;
+      const double nearest = std::min(d, d_unknown);
+      const uint8_t c = g.cost({x, y});
+      if (nearest == 0.0) {
+        EXPECT_EQ(c, CostGrid::kObstacle);
+      } else if (nearest < 0.45 - 1e-9) {
+        EXPECT_EQ(c, CostGrid::kLethal) << x << "," << y;
+      } else if (nearest <= 1.45) {
+        EXPECT_NEAR(c, 252.0 * std::exp(-3.0 * (nearest - 0.45)), 0.5001) << x << "," << y;
+      } else {
+        EXPECT_EQ(c, 0) << x << "," << y;
+      }
+    }
+  }
+  CostGridConfig permissive = config;
+  permissive.unknown_is_obstacle = false;
+  EXPECT_EQ(CostGrid(map, permissive).cost({0, 0}), 0);
+}
+
+TEST(GlobalPath, TypedErrors) {
+  OccupancyGrid map = emptyMap(200, 100);  // 10 x 5 m
+  for (int y = 0; y < 100; ++y)
+    for (int x = 120; x < 136; ++x) map.data[static_cast<size_t>(y) * 200 + x] = 100;  // wall, x in [6.0, 6.8] m
+  const CostGrid g(map, CostGridConfig{});
+  Dijkstra dj;
+  GlobalPlannerConfig config;
+  EXPECT_THROW(planGlobalPath(g, {-1.0, 2.0}, {3.0, 2.0}, config, dj), StartOutsideMap);
+  EXPECT_THROW(planGlobalPath(g, {2.0, 2.0}, {30.0, 2.0}, config, dj), GoalOutsideMap);
+  EXPECT_THROW(planGlobalPath(g, {2.0, 2.0}, {8.0, 2.0}, config, dj), GoalUnreachable);  // behind the wall
+  EXPECT_THROW(planGlobalPath(g, {2.0, 2.0}, {6.1, 2.0}, config, dj), GoalUnreachable);  // in the wall
+  EXPECT_THROW(planGlobalPath(g, {6.4, 2.0}, {2.0, 2.0}, config, dj), StartInObstacle);  // 0.85 m from free space
+  // A start just inside the inflation moves to the nearest free cell.
+  const GlobalPath p = planGlobalPath(g, {5.7, 2.0}, {2.0, 2.0}, config, dj);
+  EXPECT_TRUE(p.start_moved);
+  EXPECT_TRUE(g.traversable(p.start_cell));
+  EXPECT_NEAR(p.points.front().x, 6.0 - 0.45 - 0.025, 0.06);
+  EXPECT_DOUBLE_EQ(p.points.back().x, 2.0);
+}
+
+TEST(SampledPlan, InvariantsAlongAnLPath) {
+  const auto path = lPath();
+  SampledPlanConfig config;
+  for (const Point robot : {Point{0.3, 0.4}, Point{4.02, -0.3}, Point{9.6, 0.8}, Point{10.3, 3.0}, Point{10.0, 5.7}}) {
+    const SampledPlan g = samplePlan(path, robot, SIZE_MAX, config);
+    ASSERT_EQ(g.points.size(), 10u);
+    // First: the path point closest to the robot.
+    double best = INFINITY;
+    for (const auto& p : path) best = std::min(best, std::hypot(p.x - robot.x, p.y - robot.y));
+    EXPECT_NEAR(std::hypot(g.points[0].x - robot.x, g.points[0].y - robot.y), best, 1e-12);
+    // Spacing along the path, then the goal repeated.
+    size_t prev = indexOf(path, g.points[0]);
+    bool padded = false;
+    for (size_t i = 1; i < g.points.size(); ++i) {
+      const size_t idx = indexOf(path, g.points[i]);
+      ASSERT_NE(idx, SIZE_MAX);
+      if (idx == path.size() - 1 && (padded || arcBetween(path, prev, idx) < config.min_spacing)) {
+        padded = true;  // goal padding
+        continue;
+      }
+      ASSERT_FALSE(padded) << "a non-goal point after the padding";
+      const double s = arcBetween(path, prev, idx);
+      EXPECT_GE(s, config.min_spacing - 1e-9);
+      EXPECT_LT(s, config.min_spacing + 0.05 + 1e-9);  // the first path point past 0.5 m
+      prev = idx;
+    }
+    if (robot.y > 5.0) {
+      EXPECT_TRUE(padded);
+    }
+  }
+}
+
+TEST(SampledPlan, HintKeepsTheClosestPointFromJumpingAlongAUTurn) {
+  // A U: out along y = 0, back along y = 0.6. From the first leg near its start the
+  // closest point overall lies on the return leg; the hint keeps it on the first leg.
+  std::vector<Point> u;
+  for (int i = 0; i <= 100; ++i) u.push_back({i * 0.05, 0.0});
+  for (int i = 1; i <= 12; ++i) u.push_back({5.0, i * 0.05});
+  for (int i = 99; i >= 0; --i) u.push_back({i * 0.05, 0.6});
+  const Point robot{1.0, 0.35};  // slightly nearer the return leg
+  SampledPlanConfig config;
+  EXPECT_GT(closestPathIndex(u, robot, SIZE_MAX, config), 112u);
+  EXPECT_LT(closestPathIndex(u, robot, 15, config), 101u);
+}
+
+TEST(SubGoal, TwoMetresAheadThenTheGoal) {
+  const auto path = lPath();
+  const size_t i = 40;  // at x = 2.0
+  const Point s = subGoal(path, i, 2.0);
+  const size_t j = indexOf(path, s);
+  EXPECT_NEAR(arcBetween(path, i, j), 2.0, 1e-9);
+  // Around the corner: along the path, not straight-line.
+  const size_t k = 190;  // 0.5 m before the corner
+  const size_t m = indexOf(path, subGoal(path, k, 2.0));
+  EXPECT_NEAR(arcBetween(path, k, m), 2.0, 0.05 + 1e-9);
+  EXPECT_DOUBLE_EQ(path[m].x, 10.0);
+  // Near the end: the goal itself.
+  const Point end = subGoal(path, path.size() - 20, 2.0);
+  EXPECT_DOUBLE_EQ(end.x, path.back().x);
+  EXPECT_DOUBLE_EQ(end.y, path.back().y);
+}
+
+TEST(GlobalPath, FoyerPathKeepsClearOfWalls) {
+  const auto map = dln::scenario::loadMap(std::string(DLN_SOURCE_DIR) + "/worlds/maps/foyer.yaml");
+  const OccupancyGrid grid{map.width, map.height, map.resolution, map.origin_x, map.origin_y, map.data};
+  const CostGrid g(grid, CostGridConfig{});
+  Dijkstra dj;
+  const Point start{9.0, 9.0}, goal{20.5, 16.6};
+  const GlobalPath p = planGlobalPath(g, start, goal, GlobalPlannerConfig{}, dj);
+  EXPECT_GE(p.length(), std::hypot(goal.x - start.x, goal.y - start.y));
+  EXPECT_LT(p.length(), 1.3 * std::hypot(goal.x - start.x, goal.y - start.y));
+  for (const Point& q : p.points) {
+    Cell c;
+    ASSERT_TRUE(g.worldToCell(q, &c));
+    EXPECT_GE(g.obstacleDistance(c), 0.45 - 1e-6);
+  }
+  EXPECT_NEAR(distanceToPath(p.points, start), 0.0, 0.05);
+}
