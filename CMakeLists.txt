@@ -12,7 +12,7 @@ set(DLN_WARNINGS -Wall -Wextra -Werror)
 set(PYTHON_EXE /usr/bin/python3)
 
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(ROS REQUIRED IMPORTED_TARGET roscpp rosconsole roscpp_serialization rostime tf2_ros)
+pkg_check_modules(ROS REQUIRED IMPORTED_TARGET roscpp rosconsole roscpp_serialization rostime tf2_ros tf2_geometry_msgs)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 pkg_check_modules(YAMLCPP REQUIRED IMPORTED_TARGET yaml-cpp)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
