@@ -61,21 +61,26 @@ bool Dijkstra::search(const CostGrid& grid, const Cell& start, const Cell* goal)
         return true;
       }
       const int ux = u % w, uy = u / w;
+      const bool interior = ux > 0 && uy > 0 && ux < w - 1 && uy < h - 1;
       for (int k8 = 0; k8 < 8; ++k8) {
-        const int vx = ux + kDx[k8], vy = uy + kDy[k8];
-        if (vx < 0 || vy < 0 || vx >= w || vy >= h) continue;
-        const size_t v = static_cast<size_t>(vy) * w + vx;
+        if (!interior) {
+          const int vx = ux + kDx[k8], vy = uy + kDy[k8];
+          if (vx < 0 || vy < 0 || vx >= w || vy >= h) continue;
+        }
+        const int32_t side_x = u + kDx[k8];       // the horizontal neighbour of the step
+        const int32_t side_y = u + kDy[k8] * w;   // the vertical one
+        const int32_t v = side_y + kDx[k8];
         if (settled_[v] || costs[v] >= CostGrid::kLethal) continue;
         const bool diagonal = k8 >= 4;
         // No corner cutting: a diagonal step needs both side cells traversable.
-        if (diagonal && (costs[static_cast<size_t>(uy) * w + vx] >= CostGrid::kLethal ||
-                         costs[static_cast<size_t>(vy) * w + ux] >= CostGrid::kLethal))
-          continue;
-        const uint32_t nd = static_cast<uint32_t>(d) + edgeWeight(grid, {vx, vy}, diagonal);
+        if (diagonal && (costs[side_x] >= CostGrid::kLethal || costs[side_y] >= CostGrid::kLethal)) continue;
+        const uint32_t nd = static_cast<uint32_t>(d) +
+                            (diagonal ? kDiagonal : kStraight) *
+                                static_cast<uint32_t>(config_.neutral_cost + config_.cost_factor * costs[v]);
         if (nd < dist_[v]) {
           dist_[v] = nd;
           parent_[v] = u;
-          buckets_[nd & mask].push_back(static_cast<int32_t>(v));
+          buckets_[nd & mask].push_back(v);
           mark(nd & mask);
           ++pending;
         }
