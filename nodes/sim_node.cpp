@@ -21,6 +21,7 @@
 #include <memory>
 #include <string>
 
+#include "deep_local_nav/EpisodeEvent.h"
 #include "deep_local_nav/LoadScenario.h"
 #include "deep_local_nav/SimState.h"
 #include "deep_local_nav/TrackedPersons.h"
@@ -63,6 +64,7 @@ class SimNode {
     tf_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
     persons_pub_ = nh_.advertise<deep_local_nav::TrackedPersons>("tracked_persons", 10);
     state_pub_ = nh_.advertise<deep_local_nav::SimState>("sim/state", 10);
+    episode_pub_ = nh_.advertise<deep_local_nav::EpisodeEvent>("sim/episode", 10, true);
     cmd_sub_ = nh_.subscribe("cmd_vel", 10, &SimNode::onCommand, this, ros::TransportHints().tcpNoDelay());
     load_srv_ = nh_.advertiseService("sim/load_scenario", &SimNode::onLoadScenario, this);
     reset_srv_ = nh_.advertiseService("sim/reset", &SimNode::onReset, this);
@@ -75,46 +77,51 @@ class SimNode {
 
   void run() {
     if (params_.lockstep && params_.wait_for_controller) waitForController();
+    if (params_.start_paused) waitForNextEpisode();
     ros::WallTime next_tick = ros::WallTime::now();
     const double wall_period = params_.sim.control_period / params_.rate_factor;
+    bool starting = true;
     while (ros::ok()) {
+      if (starting) publishEvent(deep_local_nav::EpisodeEvent::STARTED, "");
+      starting = false;
       const uint64_t commands_before = commands_received_;
       publishTick();
       if (params_.lockstep) {
         waitForCommand(commands_before);
       } else {
         next_tick += ros::WallDuration(wall_period);
-        while (ros::ok() && ros::WallTime::now() < next_tick)
+        while (ros::ok() && ros::WallTime::now() < next_tick && !reload_requested_)
           ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(std::min(0.005, wall_period)));
       }
       if (!ros::ok()) break;
       if (reload_requested_) {
         reload_requested_ = false;
+        starting = true;
         continue;  // new episode: publish its first tick before stepping
       }
       world_->setCommand(last_v_, last_w_);
       world_->step();
       ++total_ticks_;
-      if (params_.exit_at_episode_end && episodeOver()) {
-        publishTick();  // the final state belongs in the record too
-        // roscpp sends asynchronously: linger so the last messages leave before exit.
-        const ros::WallTime linger = ros::WallTime::now() + ros::WallDuration(0.3);
-        while (ros::ok() && ros::WallTime::now() < linger)
-          ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.01));
-        break;
-      }
       if (total_ticks_ == kWarmupTicks) warm_wall_ = ros::WallTime::now();
+      const char* outcome = episodeOutcome();
+      if (outcome && params_.on_episode_end != "continue") {
+        publishTick();  // the final state belongs in the record too
+        publishEvent(deep_local_nav::EpisodeEvent::ENDED, outcome);
+        std::printf("sim_node: episode %u ended: %s after %.1f s\n", episode_, outcome, world_->time());
+        std::fflush(stdout);
+        if (params_.on_episode_end == "exit") {
+          // roscpp sends asynchronously: linger so the last messages leave before exit.
+          const ros::WallTime linger = ros::WallTime::now() + ros::WallDuration(0.3);
+          while (ros::ok() && ros::WallTime::now() < linger)
+            ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.01));
+          break;
+        }
+        waitForNextEpisode();
+        starting = true;
+        next_tick = ros::WallTime::now();
+      }
     }
-    if (total_ticks_ > kWarmupTicks) {
-      const double wall = (ros::WallTime::now() - warm_wall_).toSec();
-      const double simulated = (total_ticks_ - kWarmupTicks) * params_.sim.control_period;
-      // rosconsole is shut down with the node by now: plain stdout.
-      std::printf("sim_node: %lu ticks; after the first %lu: %.1f s simulated in %.2f s wall, real-time factor %.1f, "
-               "missed deadlines %u\n",
-               static_cast<unsigned long>(total_ticks_), static_cast<unsigned long>(kWarmupTicks), simulated, wall,
-               simulated / std::max(wall, 1e-9), missed_deadlines_);
-      std::fflush(stdout);
-    }
+    reportRealTimeFactor();
   }
 
  private:
@@ -123,17 +130,43 @@ class SimNode {
   }
 
   // DESIGN §6: an episode ends at the goal (0.5 m), on a tip-over, or at the time limit.
-  bool episodeOver() {
+  const char* episodeOutcome() const {
     const dln::sim::RobotState r = world_->robotState();
     const auto& goal = world_->scenario().goal;
-    const char* outcome = nullptr;
-    if (std::hypot(r.x - goal.x, r.y - goal.y) < params_.goal_tolerance) outcome = "reached the goal";
-    else if (r.tipped) outcome = "tipped over";
-    else if (world_->time() >= world_->scenario().time_limit) outcome = "time limit";
-    if (!outcome) return false;
-    std::printf("sim_node: episode %u ended: %s after %.1f s\n", episode_, outcome, world_->time());
+    if (std::hypot(r.x - goal.x, r.y - goal.y) < params_.goal_tolerance) return "reached";
+    if (r.tipped) return "tipped";
+    if (world_->time() >= world_->scenario().time_limit - 1e-9) return "timeout";
+    return nullptr;
+  }
+
+  void publishEvent(uint8_t event, const std::string& outcome) {
+    deep_local_nav::EpisodeEvent e;
+    e.header.stamp = clockTime();
+    e.event = event;
+    e.episode = episode_;
+    e.scenario = scenario_path_;
+    e.outcome = outcome;
+    e.duration = world_->time();
+    e.ticks = world_->tick();
+    episode_pub_.publish(e);
+  }
+
+  // Paused between episodes: services only, no ticks, until sim/load_scenario succeeds.
+  void waitForNextEpisode() {
+    while (ros::ok() && !reload_requested_) ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.01));
+    reload_requested_ = false;
+  }
+
+  void reportRealTimeFactor() {
+    if (total_ticks_ <= kWarmupTicks) return;
+    const double wall = (ros::WallTime::now() - warm_wall_).toSec();
+    const double simulated = (total_ticks_ - kWarmupTicks) * params_.sim.control_period;
+    // rosconsole is shut down with the node by now: plain stdout.
+    std::printf("sim_node: %lu ticks; after the first %lu: %.1f s simulated in %.2f s wall, real-time factor %.1f, "
+                "missed deadlines %u\n",
+                static_cast<unsigned long>(total_ticks_), static_cast<unsigned long>(kWarmupTicks), simulated, wall,
+                simulated / std::max(wall, 1e-9), missed_deadlines_);
     std::fflush(stdout);
-    return true;
   }
 
   void startEpisode(const std::string& path) {
@@ -316,7 +349,7 @@ class SimNode {
   ros::NodeHandle& nh_;
   dln::nodes::SimNodeParams params_;
   std::unique_ptr<dln::sim::World> world_;
-  ros::Publisher clock_pub_, scan_pub_, odom_pub_, tf_pub_, persons_pub_, state_pub_;
+  ros::Publisher clock_pub_, scan_pub_, odom_pub_, tf_pub_, persons_pub_, state_pub_, episode_pub_;
   ros::Subscriber cmd_sub_;
   ros::ServiceServer load_srv_, reset_srv_;
   tf2_ros::StaticTransformBroadcaster static_tf_;

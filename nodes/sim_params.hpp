@@ -25,7 +25,11 @@ struct SimNodeParams {
   int min_state_subscribers = 0;       // lockstep: also wait for this many subscribers of sim/state and scan
   double rate_factor = 1.0;            // free-running: sim seconds per wall second
   double tracking_radius = 10.0;       // m, people within it are published on tracked_persons
-  bool exit_at_episode_end = false;    // exit (status 0) when the episode ends (goal, tip-over, time limit)
+  // What happens when an episode ends (goal within goal_tolerance, tip-over, time limit):
+  // "continue" keeps simulating, "exit" ends the node (status 0), "pause" stops ticking
+  // until sim/load_scenario starts the next episode.
+  std::string on_episode_end = "continue";
+  bool start_paused = false;           // do not tick before the first sim/load_scenario
   double goal_tolerance = 0.5;         // m, DESIGN §6
   double clock_start = 1.0;            // s, ROS time of the first tick (0 means "unset" to ROS)
   std::string map_frame = "map", odom_frame = "odom", base_frame = "base_link", laser_frame = "laser";
@@ -57,7 +61,8 @@ inline SimNodeParams readSimNodeParams(ros::NodeHandle& pnh) {
   pnh.param("rate_factor", p.rate_factor, p.rate_factor);
   pnh.param("tracking_radius", p.tracking_radius, p.tracking_radius);
   pnh.param("clock_start", p.clock_start, p.clock_start);
-  pnh.param("exit_at_episode_end", p.exit_at_episode_end, p.exit_at_episode_end);
+  pnh.param("on_episode_end", p.on_episode_end, p.on_episode_end);
+  pnh.param("start_paused", p.start_paused, p.start_paused);
   pnh.param("goal_tolerance", p.goal_tolerance, p.goal_tolerance);
   pnh.param("map_frame", p.map_frame, p.map_frame);
   pnh.param("odom_frame", p.odom_frame, p.odom_frame);
@@ -82,6 +87,8 @@ inline SimNodeParams readSimNodeParams(ros::NodeHandle& pnh) {
     if (!ok) throw std::runtime_error(std::string("bad parameter: ") + what);
   };
   require(p.lockstep_timeout > 0.0, "~lockstep_timeout must be > 0");
+  require(p.on_episode_end == "continue" || p.on_episode_end == "exit" || p.on_episode_end == "pause",
+          "~on_episode_end must be continue, exit or pause");
   require(p.rate_factor > 0.0, "~rate_factor must be > 0");
   require(s.control_period > 0.0 && s.physics_dt > 0.0 && s.physics_dt <= s.control_period,
           "~physics_dt and ~control_period must be > 0 with physics_dt <= control_period");

@@ -74,7 +74,7 @@ def main():
             stack.start("rosbag", ["rosbag", "record", "-O", bag_path, "--lz4", *TOPICS])
         # In lockstep the sim waits until the recorder is connected, so the bag holds every tick.
         sim = stack.node("sim", "sim_node", {"scenario": scenario, "map_dirs": os.path.join(REPO, "worlds", "maps"),
-                                             "exit_at_episode_end": "true",
+                                             "on_episode_end": "exit",
                                              "min_state_subscribers": 0 if args.no_record else 1,
                                              "lockstep": "false" if args.realtime else "true"})
         stack.node("controller", "trivial_controller_node", {"v": 0.4})

@@ -1,0 +1,11 @@
+# Episode boundaries, published by sim_node on sim/episode (DESIGN §4: episodes without
+# restarts). STARTED comes before the episode's first tick, ENDED after its last one.
+uint8 STARTED=0
+uint8 ENDED=1
+Header header          # stamp: ROS time of the episode's first (STARTED) or last (ENDED) tick
+uint8 event
+uint32 episode
+string scenario
+string outcome         # ENDED: "reached", "tipped" or "timeout" (DESIGN §6)
+float64 duration       # s of simulated time in the episode
+uint64 ticks
