@@ -82,6 +82,7 @@ add_subdirectory(src/scenario)
 add_subdirectory(src/social_force)
 add_subdirectory(src/sim)
 add_subdirectory(src/planning)
+add_subdirectory(src/navstack)
 
 # ---- ROS nodes and tools -----------------------------------------------------------
 add_subdirectory(nodes)

@@ -1,0 +1,258 @@
+"""scripts/collect: expert demonstrations for training (paper IV, Data Collection).
+
+Runs every training scenario of E1-E4 (42 + 17 + 23 + 1,364 = 1,446) through the real
+ROS stack in lockstep: sim_node, map server, global planner and navstack_node (the
+privileged expert or the Nav. Stack baseline), one bag per episode, with parallel
+workers that each own a ROS master on a free 127.0.0.1 port and keep their nodes alive
+across episodes.
+
+Who drives which scenario (the paper: 600 tele-operated runs in E1-E4 and 846 runs of
+the Nav. Stack with social costs in E4; our expert stands in for the tele-operator):
+E1-E3 (82) and the first 518 scenarios of E4 -> expert (600); the other 846 of E4 ->
+baseline. A baseline episode that fails is run again by the expert (attempt 2), so
+the set of successful episodes covers every scenario it can.
+
+Resumable: index.csv gets one row per finished attempt; a scenario with a successful
+attempt, or with an expert attempt, is skipped on the next run. Bags are written to a
+temporary name and renamed, so an interrupted run leaves no half bags.
+"""
+import argparse
+import csv
+import json
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from roslaunchless import REPO  # noqa: E402
+
+SUITES = ["E1", "E2", "E3", "E4"]
+EXPERT_IN_E4 = 518  # 82 (E1-E3) + 518 = 600 expert episodes
+FIELDS = ["name", "suite", "seed", "method", "attempt", "outcome", "duration_s", "ticks", "distance_m",
+          "min_person_m", "contact_events", "missed_deadlines", "tipped", "bag", "bag_bytes", "wall_s", "error"]
+
+
+def make_tasks(out_dir, suites, limit):
+    sys.path.insert(0, REPO)
+    from worlds import generator
+    scen_dir = os.path.join(out_dir, "scenarios")
+    os.makedirs(scen_dir, exist_ok=True)
+    tasks = []
+    for suite in suites:
+        seeds = generator.suite_seeds(suite, "train")
+        if limit:
+            seeds = seeds[:limit]
+        for i, seed in enumerate(seeds):
+            name = generator.scenario_name(suite, "train", i)
+            path = os.path.join(scen_dir, name + ".yaml")
+            if not os.path.exists(path):  # generating is deterministic; files are a cache
+                generator.write_scenario(generator.generate(suite, seed, name=name), path)
+            method = "expert" if suite != "E4" or i < EXPERT_IN_E4 else "baseline"
+            tasks.append({"name": name, "suite": suite, "seed": seed, "scenario": path, "method": method})
+    return tasks
+
+
+def read_index(path):
+    if not os.path.exists(path):
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def done_names(rows):
+    done = set()
+    for r in rows:
+        if r["outcome"] == "reached" or (r["method"] == "expert" and r["outcome"] in ("tipped", "timeout")):
+            done.add(r["name"])
+    return done
+
+
+class WorkerProc:
+    def __init__(self, wid, out_dir, first_scenario, episode_timeout):
+        self.wid = wid
+        self.log_path = os.path.join(out_dir, "logs", f"worker{wid}.log")
+        os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
+        self.log = open(self.log_path, "a")
+        argv = [sys.executable, os.path.join(os.path.dirname(os.path.abspath(__file__)), "episode_worker.py"),
+                "--log-dir", os.path.join(out_dir, "logs", f"worker{wid}"), "--first-scenario", first_scenario,
+                "--episode-timeout", str(episode_timeout)]
+        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log,
+                                     text=True, bufsize=1, start_new_session=True)
+        self.pids = []
+        self.task = None
+        self.started = 0.0
+        ready = self._readline(90.0)
+        if not ready or not ready.get("ready"):
+            self.kill()
+            raise RuntimeError(f"worker {wid} did not start: {(ready or {}).get('error', 'no answer')} "
+                               f"(log: {self.log_path})")
+        self.pids = ready["pids"]
+
+    def _readline(self, timeout):
+        r, _, _ = select.select([self.proc.stdout], [], [], timeout)
+        if not r:
+            return None
+        line = self.proc.stdout.readline()
+        return json.loads(line) if line else None
+
+    def send(self, task):
+        self.task = task
+        self.started = time.time()
+        self.proc.stdin.write(json.dumps(task) + "\n")
+        self.proc.stdin.flush()
+
+    def kill(self):
+        """Ends the worker and every node it started (also when it is hung)."""
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGTERM)
+                self.proc.wait(timeout=8)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                pass
+        for pid in [self.proc.pid] + self.pids:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        try:
+            self.proc.wait(timeout=2)
+        except subprocess.TimeoutExpired:
+            pass
+        self.log.close()
+
+
+def main():
+    p = argparse.ArgumentParser(prog="scripts/collect", description=__doc__.splitlines()[0])
+    p.add_argument("--out", default=os.path.join(REPO, "data", "demos"), help="output folder (default data/demos)")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--suites", default=",".join(SUITES))
+    p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
+    p.add_argument("--episode-timeout", type=float, default=120.0, help="wall seconds before a worker counts as hung")
+    args = p.parse_args()
+    from tqdm import tqdm
+
+    out = os.path.abspath(args.out)
+    bag_dir = os.path.join(out, "bags")
+    os.makedirs(bag_dir, exist_ok=True)
+    index_path = os.path.join(out, "index.csv")
+    rows = read_index(index_path)
+    tasks = make_tasks(out, [s.strip() for s in args.suites.split(",") if s.strip()], args.limit)
+    done = done_names(rows)
+    attempts = {}
+    for r in rows:
+        attempts[r["name"]] = max(attempts.get(r["name"], 0), int(r["attempt"] or 0))
+    queue = []
+    for t in tasks:
+        if t["name"] in done:
+            continue
+        prior = [r for r in rows if r["name"] == t["name"]]
+        if any(r["method"] == "baseline" and r["outcome"] not in ("", "error") for r in prior):
+            t = dict(t, method="expert")  # the baseline already failed here
+        queue.append(t)
+    print(f"collect: {len(tasks)} scenarios, {len(tasks) - len(queue)} already done, {len(queue)} to run "
+          f"with {args.workers} workers -> {out}", flush=True)
+    new_file = not os.path.exists(index_path)
+    index = open(index_path, "a", newline="")
+    writer = csv.DictWriter(index, fieldnames=FIELDS, extrasaction="ignore")
+    if new_file:
+        writer.writeheader()
+    wall0 = time.time()
+    workers = []
+    stats = {"reached": 0, "failed": 0, "errors": 0, "bytes": 0}
+    retried_after_error = set()
+
+    def record(task, result):
+        attempt = attempts.get(task["name"], 0) + 1
+        attempts[task["name"]] = attempt
+        row = {"name": task["name"], "suite": task["suite"], "seed": task["seed"], "method": task["method"],
+               "attempt": attempt, **{k: v for k, v in result.items() if k in FIELDS and k not in ("name", "method")}}
+        if not result.get("ok"):
+            row["outcome"] = "error"
+        writer.writerow(row)
+        index.flush()
+        return row
+
+    stop = {"now": False}
+
+    def on_signal(signum, _frame):
+        stop["now"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        if not queue:
+            return 0
+        for wid in range(min(args.workers, len(queue))):
+            workers.append(WorkerProc(wid, out, queue[0]["scenario"], args.episode_timeout))
+        bar = tqdm(total=len(queue), unit="ep", dynamic_ncols=True, file=sys.stderr)
+        pending = list(queue)
+        while (pending or any(w.task for w in workers)) and not stop["now"]:
+            for w in workers:
+                if w.task is None and pending:
+                    task = pending.pop(0)
+                    task["bag"] = os.path.join(bag_dir, f"{task['name']}_{task['method']}.bag")
+                    w.send(task)
+            busy = [w for w in workers if w.task]
+            r, _, _ = select.select([w.proc.stdout for w in busy], [], [], 1.0)
+            for w in list(workers):
+                if w.task is None:
+                    continue
+                result = None
+                hung = time.time() - w.started > args.episode_timeout + 30
+                if w.proc.stdout in r:
+                    line = w.proc.stdout.readline()
+                    result = json.loads(line) if line else {"ok": False, "error": "worker exited", "fatal": True}
+                elif hung or w.proc.poll() is not None:
+                    result = {"ok": False, "error": "worker hung" if hung else "worker exited", "fatal": True}
+                if result is None:
+                    continue
+                task = w.task
+                w.task = None
+                if result.get("ok"):
+                    row = record(task, result)
+                    stats["bytes"] += int(result.get("bag_bytes", 0))
+                    if row["outcome"] == "reached":
+                        stats["reached"] += 1
+                        bar.update(1)
+                    elif task["method"] == "baseline":
+                        stats["failed"] += 1
+                        pending.insert(0, dict(task, method="expert"))  # the expert tries the scenario again
+                    else:
+                        stats["failed"] += 1
+                        bar.update(1)
+                else:
+                    tqdm.write(f"collect: {task['name']}: {result.get('error')} (worker {w.wid}; log {w.log_path})",
+                               file=sys.stderr)
+                    stats["errors"] += 1
+                    if task["name"] not in retried_after_error:
+                        retried_after_error.add(task["name"])
+                        pending.insert(0, task)  # retried once
+                    else:
+                        record(task, result)
+                        bar.update(1)
+                if result.get("fatal"):
+                    w.kill()
+                    workers.remove(w)
+                    first = pending[0]["scenario"] if pending else task["scenario"]
+                    workers.append(WorkerProc(w.wid, out, first, args.episode_timeout))
+                bar.set_postfix(reached=stats["reached"], failed=stats["failed"], errors=stats["errors"])
+        bar.close()
+    finally:
+        for w in workers:
+            w.kill()
+        index.close()
+    rows = read_index(index_path)
+    reached = [r for r in rows if r["outcome"] == "reached"]
+    size = sum(int(r["bag_bytes"] or 0) for r in rows if r["bag_bytes"])
+    by_method = {m: sum(1 for r in reached if r["method"] == m) for m in ("expert", "baseline")}
+    print(f"collect: {len(reached)} successful episodes of {len(tasks)} scenarios "
+          f"(expert {by_method['expert']}, baseline {by_method['baseline']}); "
+          f"this run: {time.time() - wall0:.0f} s wall; bags {size / 1e9:.2f} GB in {bag_dir}")
+    return 130 if stop["now"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

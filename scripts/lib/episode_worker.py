@@ -1,0 +1,175 @@
+"""One worker of collection/evaluation: a ROS master and the whole stack, started once,
+running episode after episode (DESIGN §4, episodes without restarts).
+
+Protocol: the parent writes one JSON task per line on stdin
+  {"name": ..., "scenario": PATH, "method": "expert"|"baseline", "bag": PATH}
+and reads one JSON result per line on stdout. Logs go to stderr. The first line out is
+{"ready": true, "pids": [...]} (the PIDs of the nodes, so the parent can reap them even
+if this process is killed).
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from roslaunchless import REPO, Stack, StackError  # noqa: E402
+
+RECORDED = ["/scan", "/odom", "/tf", "/tf_static", "/tracked_persons", "/global_plan", "/global_plan/sampled",
+            "/global_plan/subgoal", "/cmd_vel", "/sim/state", "/clock", "/map"]
+MAP_DIR = os.path.join(REPO, "worlds", "maps")
+
+
+def log(*args):
+    print("worker:", *args, file=sys.stderr, flush=True)
+
+
+class Worker:
+    def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout):
+        self.stack = Stack(log_dir)
+        self.stack.start_master(use_sim_time=True)
+        os.environ["ROS_MASTER_URI"] = self.stack.uri
+        self.map_name = first_map
+        self.map_proc = self.stack.node("map_server", "map_server_node", {"map": os.path.join(MAP_DIR, first_map + ".yaml")})
+        self.stack.node("sim", "sim_node", {
+            "scenario": first_scenario, "map_dirs": MAP_DIR, "start_paused": "true", "on_episode_end": "pause",
+            "min_state_subscribers": 1, "lockstep_timeout": lockstep_timeout})
+        self.stack.node("global_planner", "global_planner_node")
+        self.stack.node("navstack", "navstack_node", {"mode": "expert"})
+        import rospy
+        from geometry_msgs.msg import PoseStamped
+        from deep_local_nav.msg import EpisodeEvent, PlannerStatus
+        from deep_local_nav.srv import LoadScenario
+        from episode_recorder import EpisodeRecorder
+        self.rospy = rospy
+        self.PoseStamped = PoseStamped
+        self.EpisodeEvent = EpisodeEvent
+        rospy.init_node("episode_worker", anonymous=True, disable_signals=True)
+        self.recorder = EpisodeRecorder(RECORDED)
+        self.events = {}
+        self.status = None
+        rospy.Subscriber("/sim/episode", EpisodeEvent, self._on_event, queue_size=100)
+        rospy.Subscriber("/global_plan/status", PlannerStatus, self._on_status, queue_size=100)
+        self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
+        rospy.wait_for_service("/sim/load_scenario", timeout=30.0)
+        self.load = rospy.ServiceProxy("/sim/load_scenario", LoadScenario, persistent=True)
+        self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 30.0, "planner and navstack to subscribe the goal")
+
+    def _on_event(self, e):
+        self.events[(e.episode, e.event)] = e
+
+    def _on_status(self, s):
+        self.status = s
+
+    def _wait(self, predicate, timeout, what):
+        deadline = time.time() + timeout
+        while not predicate():
+            self.stack.check_alive()
+            if time.time() > deadline:
+                raise StackError(f"timed out after {timeout:.0f} s waiting for {what}")
+            time.sleep(0.002)
+
+    def pids(self):
+        return [p.pid for _, p, _ in self.stack.procs]
+
+    def run(self, task, episode_timeout):
+        import yaml
+        from deep_local_nav.msg import PlannerStatus
+        rospy = self.rospy
+        with open(task["scenario"]) as f:
+            scenario = yaml.safe_load(f)
+        if scenario.get("map", "foyer") != self.map_name:
+            raise StackError(f"scenario map {scenario.get('map')} != worker map {self.map_name}")
+        rospy.set_param("/navstack/mode", task["method"])
+        goal = self.PoseStamped()
+        goal.header.frame_id = "map"
+        goal.pose.position.x, goal.pose.position.y = scenario["goal"][0], scenario["goal"][1]
+        goal.pose.orientation.w = 1.0
+        self.status = None
+        self.goal_pub.publish(goal)
+        self._wait(lambda: self.status is not None and self.status.state == PlannerStatus.PLANNING
+                   and abs(self.status.goal.x - goal.pose.position.x) < 1e-6
+                   and abs(self.status.goal.y - goal.pose.position.y) < 1e-6, 10.0, "the planner to take the goal")
+        wall0 = time.time()
+        reply = self.load(task["scenario"])
+        if not reply.ok:
+            return {"ok": False, "error": reply.message}
+        ended = (reply.episode, self.EpisodeEvent.ENDED)
+        started = (reply.episode, self.EpisodeEvent.STARTED)
+        self._wait(lambda: ended in self.events and started in self.events, episode_timeout, "the episode to end")
+        end_event, start_event = self.events[ended], self.events[started]
+        start, end = start_event.header.stamp, end_event.header.stamp
+        expected_states = end_event.ticks + 1
+        self._wait(lambda: self.recorder.count("/sim/state", start, end) >= expected_states, 5.0,
+                   "the recorder to receive the episode's last tick")
+        time.sleep(0.02)  # the command answering the last tick
+        latched, messages = self.recorder.take(start, end + rospy.Duration(0.05))
+        size = self.recorder.write(task["bag"], latched, messages)
+        metrics = self._metrics(messages)
+        return {"ok": True, "name": task["name"], "method": task["method"], "outcome": end_event.outcome,
+                "duration_s": round(end_event.duration, 2), "ticks": end_event.ticks, "bag": task["bag"],
+                "bag_bytes": size, "wall_s": round(time.time() - wall0, 2), **metrics}
+
+    def _metrics(self, messages):
+        from deep_local_nav.msg import SimState
+        distance, min_person, last, state = 0.0, math.inf, None, None
+        for _, topic, raw in messages:
+            if topic != "/sim/state":
+                continue
+            state = SimState()
+            state.deserialize(raw[1])
+            p = state.robot_pose.position
+            if last is not None:
+                distance += math.hypot(p.x - last[0], p.y - last[1])
+            last = (p.x, p.y)
+            for person in state.persons:
+                min_person = min(min_person, math.hypot(person.pose.position.x - p.x, person.pose.position.y - p.y))
+        if state is None:
+            return {}
+        return {"distance_m": round(distance, 3), "min_person_m": round(min_person, 3) if math.isfinite(min_person) else "",
+                "contact_events": state.contact_events, "missed_deadlines": state.missed_deadlines,
+                "tipped": bool(state.tipped)}
+
+    def close(self):
+        self.stack.close()
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--log-dir", required=True)
+    parser.add_argument("--first-scenario", required=True)
+    parser.add_argument("--map", default="foyer")
+    parser.add_argument("--episode-timeout", type=float, default=120.0)
+    parser.add_argument("--lockstep-timeout", type=float, default=2.0)
+    args = parser.parse_args()
+    out = sys.stdout
+    sys.stdout = sys.stderr  # keep the protocol channel clean of stray prints
+    try:
+        worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout)
+    except Exception as err:  # noqa: BLE001 - reported to the parent as one line
+        out.write(json.dumps({"ready": False, "error": str(err)}) + "\n")
+        out.flush()
+        return 1
+    out.write(json.dumps({"ready": True, "pids": worker.pids()}) + "\n")
+    out.flush()
+    try:
+        for line in sys.stdin:
+            task = json.loads(line)
+            try:
+                result = worker.run(task, args.episode_timeout)
+            except StackError as err:
+                result = {"ok": False, "name": task.get("name"), "error": str(err), "fatal": True}
+                out.write(json.dumps(result) + "\n")
+                out.flush()
+                return 1
+            out.write(json.dumps(result) + "\n")
+            out.flush()
+    finally:
+        worker.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

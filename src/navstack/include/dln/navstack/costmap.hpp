@@ -1,0 +1,153 @@
+// Layered costmap (a ROS-free stand-in for costmap_2d with social_navigation_layers, Lu et
+// al. 2014): a rolling window around the robot, in the map frame, aligned with the static
+// map's cells and at its resolution.
+//
+// Layers:
+//  - static: cells of the occupancy map with occupancy >= occupied_threshold (and unknown
+//    cells / cells outside the map when unknown_is_obstacle) are obstacles;
+//  - obstacle: a persistent map-sized store of lidar marks. Per update, every valid beam
+//    (finite, > range_min) clears the cells along its ray up to the hit (at most
+//    raytrace_range); a beam that returned nothing (+inf, or >= range_max) clears up to
+//    raytrace_range; NaN and -inf are skipped. Then every hit closer than obstacle_range
+//    (and < range_max) marks its cell. Marks persist until a ray clears them, reset() drops
+//    them all, and (footprint_clearing) cells under the robot's footprint are cleared;
+//  - inflation of static + obstacle cells: with d the distance from a cell's centre to the
+//    nearest obstacle cell's centre, cost = 254 on an obstacle, 253 (lethal) for
+//    d < lethal_radius, round(252 exp(-cost_scaling (d - lethal_radius))) up to
+//    inflation_radius, 0 beyond;
+//  - social (proxemic) layer: the Gaussians of social.hpp around the people passed to the
+//    last update, at their current positions, rasterised into the window (max over people).
+// The combined cost of a cell is the max of the inflation and social layers.
+//
+// Typical use, once per control tick: update(robot, laser, scan, people), then queries.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "dln/navstack/social.hpp"
+#include "dln/navstack/types.hpp"
+#include "dln/planning/cost_grid.hpp"
+
+namespace dln::navstack {
+
+struct CostmapConfig {
+  double window_width = 10.0;   // m, rolling window along x (rounded to cells of the static map)
+  double window_height = 10.0;  // m, along y
+  // static layer
+  int occupied_threshold = 65;      // occupancy (0..100) >= this is an obstacle
+  bool unknown_is_obstacle = true;  // -1 cells and cells outside the static map are obstacles
+  // obstacle layer
+  double obstacle_range = 5.0;   // m: hits closer than this (from the laser) are marked
+  double raytrace_range = 6.0;   // m: rays clear at most this far
+  bool footprint_clearing = true;
+  Footprint footprint;           // for footprint clearing
+  // inflation layer
+  double lethal_radius = 0.45;     // m: cells closer than this to an obstacle are lethal (circumscribed radius)
+  double inflation_radius = 1.0;   // m: cost decays to here, 0 beyond
+  double cost_scaling = 5.0;       // 1/m: 252 exp(-cost_scaling (d - lethal_radius)) in the band
+  // social layer
+  SocialConfig social;
+  bool rasterize_social = true;    // false: the social layer of the window stays 0 (cost() ignores people)
+  void validate() const;           // throws ConfigError
+};
+
+class LayeredCostmap {
+ public:
+  static constexpr uint8_t kFree = 0;
+  static constexpr uint8_t kMaxBandCost = 252;
+  static constexpr uint8_t kLethal = 253;      // within lethal_radius of an obstacle
+  static constexpr uint8_t kObstacle = 254;    // an obstacle cell
+  static constexpr uint8_t kNoInformation = 255;  // outside the window
+
+  enum class Layer { Combined, Inflation, Social, Obstacles };
+
+  // Throws ConfigError for a bad config, InputError for a malformed map (sizes, resolution).
+  LayeredCostmap(const CostmapConfig& config, const planning::OccupancyGrid& static_map);
+
+  // Moves the window to the robot, raytraces the scan (taken from `laser`, the laser's pose
+  // in the map frame) into the obstacle layer, re-inflates, and rasterises the social layer
+  // for `people`. Throws InputError for a scan with a non-finite angle_min/angle_increment.
+  void update(const Pose2& robot, const Pose2& laser, const LaserScan& scan, const std::vector<Person>& people);
+  // Forgets every lidar mark (new episode). The window keeps its last position until update.
+  void reset();
+
+  // ---- queries at a world point (map frame) ---------------------------------------------
+  uint8_t cost(double x, double y) const;           // combined; kNoInformation outside the window
+  uint8_t inflationCost(double x, double y) const;  // static + obstacle, inflated
+  uint8_t socialCostAt(double x, double y) const;   // rasterised social layer
+  bool isLethal(double x, double y) const { return cost(x, y) >= kLethal; }  // also outside the window
+  // Distance from the point's cell centre to the nearest obstacle cell centre in the window,
+  // m (0 on an obstacle or outside the window; large when the window holds no obstacle).
+  double obstacleDistance(double x, double y) const;
+  // Analytic (exact) proxemic cost of `people` at (x, y), with this costmap's SocialConfig.
+  double socialCost(double x, double y, const std::vector<Person>& people) const;
+  // Whether the footprint rectangle (+ padding) at `pose` contains an obstacle cell's centre
+  // (conservative by at most half a cell's diagonal); true outside the window.
+  bool footprintInCollision(const Pose2& pose, const Footprint& footprint) const;
+  // Whether a circle of `radius` at (x, y) contains an obstacle cell's centre (same margin).
+  bool circleInCollision(double x, double y, double radius) const;
+  // The same test for a rectangle of half sizes (half_length along the heading (cos_yaw,
+  // sin_yaw), half_width across) centred at (x, y), padding included by the caller.
+  bool rectangleInCollision(double x, double y, double cos_yaw, double sin_yaw, double half_length,
+                            double half_width) const {
+    return rectCollides(x, y, cos_yaw, sin_yaw, half_length, half_width);
+  }
+  // Whether the persistent obstacle layer holds a mark at the map cell of (x, y).
+  bool isMarked(double x, double y) const;
+
+  // The window as nav_msgs/OccupancyGrid data, costmap_2d's translation: 0 -> 0,
+  // 1..252 -> 1..98, 253 -> 99, 254 -> 100. Layer::Obstacles: static + obstacle cells 100,
+  // else 0.
+  planning::OccupancyGrid windowAsOccupancy(Layer layer = Layer::Combined) const;
+
+  // ---- window geometry and raw access (for the controller's hot loops) ------------------
+  const CostmapConfig& config() const { return config_; }
+  const ProxemicModel& proxemic() const { return proxemic_; }
+  double resolution() const { return res_; }
+  int windowWidth() const { return ww_; }    // cells
+  int windowHeight() const { return wh_; }
+  double windowOriginX() const { return wox_; }  // m, lower-left corner of window cell (0, 0)
+  double windowOriginY() const { return woy_; }
+  // Index of the window cell holding (x, y), -1 outside.
+  int windowIndex(double x, double y) const {
+    const double fx = (x - wox_) * inv_res_, fy = (y - woy_) * inv_res_;
+    if (!(fx >= 0.0 && fy >= 0.0 && fx < ww_ && fy < wh_)) return -1;
+    return static_cast<int>(fy) * ww_ + static_cast<int>(fx);
+  }
+  // Squared distance in cells^2 from a window cell to the nearest obstacle cell (kFar if none).
+  float distance2Cells(int index) const { return dist2_[static_cast<size_t>(index)]; }
+  uint8_t inflationAt(int index) const { return inflation_[static_cast<size_t>(index)]; }
+  uint8_t socialAt(int index) const { return social_[static_cast<size_t>(index)]; }
+  static constexpr float kFar = 1e12f;
+
+ private:
+  void raytrace(const Pose2& laser, const LaserScan& scan);
+  void clearFootprint(const Pose2& robot);
+  void computeWindow();
+  void rasterizeSocial(const std::vector<Person>& people);
+  bool rectCollides(double cx, double cy, double c, double s, double hx, double hy) const;
+
+  CostmapConfig config_;
+  ProxemicModel proxemic_;
+  // static map
+  int mw_ = 0, mh_ = 0;
+  double res_ = 0.05, inv_res_ = 20.0, mox_ = 0.0, moy_ = 0.0;
+  std::vector<uint8_t> static_obstacle_;  // map-sized, 1 = obstacle
+  std::vector<uint8_t> marks_;            // map-sized, 1 = marked by the lidar
+  std::vector<int32_t> hits_;             // this scan's hit cells (reused buffer)
+  // window
+  int ww_ = 0, wh_ = 0;
+  int wcx_ = 0, wcy_ = 0;  // map cell index of window cell (0, 0) (may lie outside the map)
+  double wox_ = 0.0, woy_ = 0.0;
+  std::vector<float> dist2_;        // cells^2
+  std::vector<uint8_t> inflation_;
+  std::vector<uint8_t> social_;
+  std::vector<uint8_t> inflation_lut_;  // by squared cell distance
+  // distance transform scratch
+  std::vector<float> edt_f_, edt_z_;
+  std::vector<int> edt_v_;
+  std::vector<float> edt_col_;
+};
+
+}  // namespace dln::navstack

@@ -1,0 +1,161 @@
+// Dynamic window approach local controller (in the manner of ROS dwa_local_planner) on the
+// LayeredCostmap.
+//
+// Per call: (v, w) pairs are sampled on a v_samples x w_samples lattice over the velocities
+// reachable within one control period under the acceleration limits, clamped to
+// [min_v, max_v] x [-max_w, max_w]. Each pair is rolled out at constant velocity for
+// sim_time in steps of sim_step (midpoint unicycle integration). A rollout is rejected when
+// a pose's footprint (the padded rectangle, or the circumscribed circle) contains an
+// obstacle cell, or leaves the window. The others are scored (lower is better):
+//
+//   path_weight     * P(end)                 path distance, m
+// + goal_weight     * G(end + f * heading)   goal distance at a forward point, m
+// + obstacle_weight * max_k inflation_k / 252
+// + social_weight   * sum_k social_k / A * sim_step
+// + speed_weight    * (max_v - v) / max_v
+//
+// P and G are wavefront (8-connected, obstacle-aware) distance fields over the window at
+// grid_downsample times the costmap's cell size, like dwa_local_planner's MapGrid: P from
+// the global path's cells between the closest path point and the local goal, G from the
+// local goal = the path point `lookahead` metres (along the path) ahead of the closest point
+// (the goal itself near the end). Cells within grid_block_radius of an obstacle block the
+// wavefronts, so G flows around obstacles the global plan does not know (boxes, people).
+// f = forward_point_distance, faded out over the last metre before the goal.
+//
+// Social term: in baseline mode (predict_people = false) the costmap's rasterised social
+// layer, i.e. the people at their current positions (a static snapshot, as in Lu et al.).
+// In the privileged expert mode (predict_people = true) each person is predicted with
+// constant velocity and a pose at time t is scored against the people at t; a pose closer
+// than circumscribed_radius + person_radius + person_margin to a predicted person rejects
+// the rollout (if the person is already closer than that, closer than now minus 5 cm).
+//
+// Recovery, when no rollout is valid: if |v| > brake_speed, command (0, 0) (the base brakes
+// at its acceleration limit); else rotate in place toward the local goal (w = +-recovery_w)
+// if the footprint is collision-free over the next recovery_rotate_angle of rotation, else
+// the same the other way; else back up at -backup_speed if backup_distance behind is free;
+// else stop. Within goal_tolerance of the path's last point: (0, 0) and goal_reached.
+//
+// All state is the closest-path-point hint (and reusable buffers): reset() per episode. The
+// same inputs after the same history give the same command.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "dln/navstack/costmap.hpp"
+#include "dln/navstack/types.hpp"
+#include "dln/planning/cost_grid.hpp"
+
+namespace dln::navstack {
+
+enum class FootprintModel { Rectangle, Circle };
+
+struct DwaConfig {
+  // kinematics (the simulated JackRabbot's limits)
+  double max_v = 0.6;            // m/s
+  double min_v = 0.0;            // m/s (>= -max_v; 0: no reversing except the back-up recovery)
+  double max_w = 1.2;            // rad/s
+  double acc_v = 1.0;            // m/s^2
+  double acc_w = 2.5;            // rad/s^2
+  double control_period = 0.1;   // s: the dynamic window spans acc * control_period around (v, w)
+  int v_samples = 8;             // >= 1 (1: the window's centre)
+  int w_samples = 21;            // >= 1
+  // rollouts
+  double sim_time = 2.0;         // s
+  double sim_step = 0.1;         // s
+  Footprint footprint;           // rectangle footprint (centred on base_link)
+  FootprintModel footprint_model = FootprintModel::Rectangle;
+  double circumscribed_radius = 0.45;  // m (Circle model, and the expert's clearance to people)
+  // scoring
+  double path_weight = 0.6;      // 1/m
+  double goal_weight = 1.0;      // 1/m
+  double obstacle_weight = 0.4;
+  double social_weight = 1.5;    // 1/s
+  double speed_weight = 0.3;
+  double lookahead = 3.0;                // m along the path: the local goal
+  double forward_point_distance = 0.325; // m
+  double goal_tolerance = 0.3;           // m: (0, 0) within this of the path's end (sim success: 0.5 m)
+  int grid_downsample = 2;               // wavefront cells = this many costmap cells
+  double grid_block_radius = 0.30;       // m: closer to an obstacle blocks the wavefronts (inscribed + margin)
+  double unreachable_penalty = 3.0;      // m added to the straight-line distance where a wavefront does not reach
+  // privileged expert mode
+  bool predict_people = false;
+  double person_radius = 0.25;   // m
+  double person_margin = 0.10;   // m
+  // recovery
+  double brake_speed = 0.05;             // m/s
+  double recovery_w = 0.6;               // rad/s
+  double recovery_rotate_angle = 0.6;    // rad checked ahead of the rotation
+  double backup_speed = 0.1;             // m/s
+  double backup_distance = 0.3;          // m checked behind
+  // search window for the closest path point around the last one (along the path)
+  double path_search_back = 2.0;         // m
+  double path_search_ahead = 8.0;        // m
+
+  void validate() const;  // throws ConfigError
+  // The privileged expert: people predicted with constant velocity, 3 s horizon.
+  static DwaConfig expert();
+};
+
+struct Command {
+  enum class Mode { Normal, GoalReached, NoPath, Brake, Rotate, BackUp, Stop };
+  double v = 0.0;  // m/s
+  double w = 0.0;  // rad/s
+  std::vector<Pose2> trajectory;  // the chosen rollout, the robot's pose first (map frame)
+  bool goal_reached = false;
+  bool recovery = false;          // Brake, Rotate, BackUp or Stop
+  Mode mode = Mode::Normal;
+  int sampled = 0;                // rollouts evaluated
+  int valid = 0;                  // rollouts that passed the collision checks
+  double score = 0.0;             // of the chosen rollout (Normal)
+  size_t closest_index = 0;       // closest path point
+  planning::Point local_goal;     // the lookahead point
+};
+
+class DwaPlanner {
+ public:
+  explicit DwaPlanner(const DwaConfig& config = DwaConfig{});  // throws ConfigError
+  const DwaConfig& config() const { return config_; }
+  void reset();
+
+  // robot: pose in the map frame; (v, w): measured velocities (odometry). global_path: the
+  // full global plan (map frame), its last point the goal; empty -> (0, 0), Mode::NoPath.
+  // `people` is used in expert mode only (the baseline sees them through the costmap).
+  Command compute(const Pose2& robot, double v, double w, const std::vector<planning::Point>& global_path,
+                  const LayeredCostmap& costmap, const std::vector<Person>& people);
+
+ private:
+  struct Active {
+    Person person;
+    double threshold2 = 0.0;  // rejection distance^2 (expert)
+  };
+  void updatePath(const std::vector<planning::Point>& path);
+  size_t closestIndex(const planning::Point& robot);
+  void buildFields(const LayeredCostmap& costmap, size_t closest, size_t goal_index);
+  void wavefront(std::vector<uint32_t>& field);
+  double fieldValue(const std::vector<uint32_t>& field, double x, double y, const planning::Point& fallback,
+                    bool* reached) const;
+  bool poseCollides(const LayeredCostmap& costmap, double x, double y, double c, double s) const;
+  Command recover(const Pose2& robot, double v, const planning::Point& local_goal, const LayeredCostmap& costmap,
+                  Command cmd) const;
+
+  DwaConfig config_;
+  // path cache
+  std::vector<planning::Point> path_;
+  std::vector<double> arc_;
+  size_t hint_ = SIZE_MAX;
+  // wavefront grids
+  int gw_ = 0, gh_ = 0;
+  double gox_ = 0.0, goy_ = 0.0, gres_ = 0.1;
+  std::vector<uint8_t> blocked_;
+  std::vector<uint32_t> path_field_, goal_field_;
+  bool goal_field_ok_ = false, path_field_ok_ = false;
+  planning::Point goal_seed_;
+  std::vector<int32_t> buckets_[8];
+  // rollouts
+  std::vector<Active> active_;
+  std::vector<ProxemicModel::Prepared> step_prepared_;  // active person a at step k: [a * steps + k - 1]
+};
+
+}  // namespace dln::navstack
