@@ -42,6 +42,7 @@ TOPICS = {
     "subgoal": ("/global_plan/subgoal", ("geometry_msgs/PoseStamped",)),
     "cmd": ("/cmd_vel", ("geometry_msgs/Twist", "geometry_msgs/TwistStamped")),
     "state": ("/sim/state", ("deep_local_nav/SimState",)),
+    "events": ("/sim/episode", ("deep_local_nav/EpisodeEvent",)),
 }
 REQUIRED = ("scan", "odom", "tf", "persons", "cmd")  # plus one of sampled / plan
 DROP_REASONS = ("no odom", "no tf", "no plan", "no cmd", "no future")
@@ -210,6 +211,7 @@ class BagData:
         self.plans = []            # (t, frame, points [N, 2]) full plans
         self.subgoals = []         # (t, frame, x, y, yaw)
         self.states = []           # (t, episode, scenario, tipped, (x, y), (gx, gy), missed_deadlines)
+        self.outcomes = {}         # sim episode number -> outcome of its ENDED event (sim/episode)
 
 
 def _select(stamp, due, period, tol):
@@ -299,6 +301,9 @@ def _read_messages(bag, present, spec):
             data.states.append((_sec(msg.header.stamp), int(msg.episode), msg.scenario, bool(msg.tipped),
                                 (msg.robot_pose.position.x, msg.robot_pose.position.y), (msg.goal.x, msg.goal.y),
                                 int(msg.missed_deadlines)))
+        elif key == "events":
+            if msg.event == 1 and msg.outcome:  # ENDED
+                data.outcomes[int(msg.episode)] = msg.outcome
     return data
 
 
@@ -400,12 +405,15 @@ def _segments(data):
 
 
 def _outcome(final_state, data, tf, seg_odom):
+    """reached | tipped | timeout (sim/episode's words) | not reached (sim, no event) | unknown (robot)."""
     if final_state is not None:
-        _, _, scenario, tipped, (x, y), (gx, gy), _ = final_state
+        _, episode, scenario, tipped, (x, y), (gx, gy), _ = final_state
+        if episode in data.outcomes:
+            return data.outcomes[episode]
         if tipped:
-            return "tipped over"
+            return "tipped"
         if math.hypot(gx - x, gy - y) < GOAL_TOLERANCE:
-            return "reached the goal"
+            return "reached"
         return "not reached"
     # real robot: the goal is the end of the last global plan
     plans = [p for p in data.plans if len(p[2])] or [p for p in data.sampled if len(p[2])]
@@ -417,7 +425,7 @@ def _outcome(final_state, data, tf, seg_odom):
         pose = F.compose(tf.lookup(frame, data.odom_frame, t), (x, y, yaw))
     except LookupError:
         return "unknown"
-    return "reached the goal" if math.hypot(pts[-1][0] - pose[0], pts[-1][1] - pose[1]) < GOAL_TOLERANCE else "unknown"
+    return "reached" if math.hypot(pts[-1][0] - pose[0], pts[-1][1] - pose[1]) < GOAL_TOLERANCE else "unknown"
 
 
 def _subgoal_from_plan_points(points, robot_xy, lookahead):
@@ -453,7 +461,7 @@ def build_samples(data, spec, cmd_mode="auto"):
         seg_t = odom_t[seg_idx]
         seg_pose = [odom_pose[i] for i in seg_idx]
         outcome = _outcome(final_state, data, tf, seg_odom)
-        pad = outcome == "reached the goal"
+        pad = outcome == "reached"
         poses_for_labels = np.array([(p[0], p[1], p[2], p[3]) for p in seg_odom]).reshape(-1, 4)
         history = F.PeopleHistory(spec)
         cursor = _PlanCursor(data.plans, spec)

@@ -201,7 +201,9 @@ def main():
                 if w.task is None:
                     continue
                 result = None
-                hung = time.time() - w.started > args.episode_timeout + 30
+                # The worker gives up on an episode after episode_timeout itself; silence past
+                # that plus a grace period means it is hung.
+                hung = time.time() - w.started > args.episode_timeout + min(30.0, args.episode_timeout)
                 if w.proc.stdout in r:
                     line = w.proc.stdout.readline()
                     result = json.loads(line) if line else {"ok": False, "error": "worker exited", "fatal": True}

@@ -154,9 +154,16 @@ def main():
         return 1
     out.write(json.dumps({"ready": True, "pids": worker.pids()}) + "\n")
     out.flush()
+    # Test hook: DLN_WORKER_FAULT="crash:NAME" or "hang:NAME" makes this worker die or hang
+    # on that episode, so tests can check that the parent recovers.
+    fault = os.environ.get("DLN_WORKER_FAULT", "")
     try:
         for line in sys.stdin:
             task = json.loads(line)
+            if fault == f"crash:{task.get('name')}":
+                os._exit(3)
+            if fault == f"hang:{task.get('name')}":
+                time.sleep(1e6)
             try:
                 result = worker.run(task, args.episode_timeout)
             except StackError as err:

@@ -1,0 +1,69 @@
+"""scripts/collect end to end on a few scenarios, with a crashed and a hung worker.
+
+Runs the real stack (master, sim, planner, navstack expert) in 1 worker process."""
+import csv
+import os
+import subprocess
+import sys
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+COLLECT = os.path.join(REPO, "scripts", "lib", "collect.py")
+BIN = os.path.join(REPO, "build", "bin")
+
+pytestmark = pytest.mark.skipif(not os.path.exists(os.path.join(BIN, "navstack_node")), reason="stack not built")
+
+
+def run_collect(out, fault="", timeout=240, extra=()):
+    env = dict(os.environ, DLN_WORKER_FAULT=fault)
+    return subprocess.run([sys.executable, COLLECT, "--out", str(out), "--suites", "E1", "--limit", "2",
+                           "--workers", "1", *extra], env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def rows(out):
+    with open(os.path.join(out, "index.csv"), newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_collects_bags_and_resumes(tmp_path):
+    result = run_collect(tmp_path)
+    assert result.returncode == 0, result.stderr[-2000:]
+    first = rows(tmp_path)
+    assert [r["name"] for r in sorted(first, key=lambda r: r["name"])] == ["E1_train_00000", "E1_train_00001"]
+    for r in first:
+        assert r["outcome"] == "reached", r
+        assert os.path.getsize(r["bag"]) == int(r["bag_bytes"]) > 10000
+        assert not os.path.exists(r["bag"] + ".tmp")
+    # Resumable: a second run finds everything done and adds nothing.
+    again = run_collect(tmp_path)
+    assert again.returncode == 0
+    assert "2 already done, 0 to run" in again.stdout
+    assert len(rows(tmp_path)) == 2
+
+
+def test_crashed_worker_is_replaced_and_the_episode_retried_once(tmp_path):
+    result = run_collect(tmp_path, fault="crash:E1_train_00000")
+    assert result.returncode == 0, result.stderr[-2000:]
+    by_name = {r["name"]: r for r in rows(tmp_path)}
+    assert by_name["E1_train_00001"]["outcome"] == "reached"
+    assert by_name["E1_train_00000"]["outcome"] == "error"  # crashed on both tries, then given up
+    assert "worker exited" in result.stderr
+
+
+def node_processes():
+    out = subprocess.run(["pgrep", "-f", os.path.join(BIN, "")], capture_output=True, text=True).stdout
+    return set(out.split())
+
+
+def test_hung_worker_is_killed_after_the_timeout(tmp_path):
+    before = node_processes()
+    result = run_collect(tmp_path, fault="hang:E1_train_00001", extra=("--episode-timeout", "4"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    by_name = {r["name"]: r for r in rows(tmp_path)}
+    assert by_name["E1_train_00000"]["outcome"] == "reached"
+    assert by_name["E1_train_00001"]["outcome"] == "error"
+    assert "worker hung" in result.stderr
+    # No worker and no node of the killed workers survives.
+    assert subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True).returncode == 1
+    assert node_processes() - before == set()

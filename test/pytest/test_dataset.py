@@ -1,0 +1,438 @@
+"""models.dataset / scripts/build_dataset on bags recorded from the real simulator (sim_node,
+global_planner_node, trivial controller, rosbag record), checked against the messages
+read back from those bags by hand; plus bad input (missing topics, truncated bags)."""
+import collections
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(REPO, "scripts", "lib"))
+from roslaunchless import BIN, Stack  # noqa: E402
+
+from models import dataset as D  # noqa: E402
+from models import features as F  # noqa: E402
+
+h5py = pytest.importorskip("h5py")
+rosbag = pytest.importorskip("rosbag")
+
+BUILD_DATASET = os.path.join(REPO, "scripts", "build_dataset")
+HOKUYO_BAG = "/work/shared/data/leg_tracker_demo_stationary_simple_environment.bag"
+NODES = ("sim_node", "global_planner_node", "map_server_node", "trivial_controller_node")
+pytestmark = pytest.mark.skipif(not all(os.path.exists(os.path.join(BIN, n)) for n in NODES),
+                                reason="simulator nodes not built")
+TOPICS = ["/sim/episode", "/clock", "/scan", "/odom", "/tf", "/tf_static", "/tracked_persons", "/sim/state", "/cmd_vel",
+          "/global_plan", "/global_plan/sampled", "/global_plan/subgoal"]
+SPEC = F.DEFAULT_SPEC
+
+CURVE = """name: curve
+map: foyer
+seed: 7
+time_limit: 8.0
+start: [9.0, 9.0, 0.0]
+goal: [20.5, 16.6]
+obstacles:
+  - {type: box, center: [14.2, 9.0], size: [0.6, 0.6, 0.6], yaw: 0.0}
+people:
+  - {start: [12.5, 12.8], static: true, group: 0}
+  - {start: [13.2, 12.8], static: true, group: 0}
+  - {start: [11.0, 6.0], waypoints: [[11.0, 13.5], [11.0, 6.0]], speed: 1.0, loop: true}
+"""
+REACH = """name: reach
+map: foyer
+seed: 8
+time_limit: 20.0
+start: [9.0, 9.0, 0.0]
+goal: [11.5, 9.0]
+"""
+
+
+def record(tmp, name, scenario_text, goal, v, w):
+    """One episode through the real ROS stack into tmp/name.bag (about 4 s wall)."""
+    scenario = os.path.join(tmp, f"{name}.yaml")
+    with open(scenario, "w") as f:
+        f.write(scenario_text)
+    bag = os.path.join(tmp, f"{name}.bag")
+    stack = Stack(os.path.join(tmp, f"logs_{name}"))
+    try:
+        stack.start_master(use_sim_time=True)
+        stack.node("map_server", "map_server_node", {"map": os.path.join(REPO, "worlds", "maps", "foyer.yaml")})
+        stack.node("global_planner", "global_planner_node")
+        stack.start("goal", ["rostopic", "pub", "--latch", "move_base_simple/goal", "geometry_msgs/PoseStamped",
+                             "{header: {frame_id: map}, pose: {position: {x: %s, y: %s}, orientation: {w: 1.0}}}" % goal])
+        stack.start("rosbag", ["rosbag", "record", "-O", bag, "--lz4", *TOPICS])
+        time.sleep(1.0)  # the planner gets its map and goal before the first tick
+        sim = stack.node("sim", "sim_node", {"scenario": scenario, "map_dirs": os.path.join(REPO, "worlds", "maps"),
+                                             "on_episode_end": "exit", "min_state_subscribers": 1})
+        stack.node("controller", "trivial_controller_node", {"v": v, "w": w})
+        deadline = time.time() + 30
+        while sim.poll() is None and time.time() < deadline:
+            time.sleep(0.05)
+        assert sim.returncode == 0, stack.last_line("sim")
+    finally:
+        stack.close()
+    assert os.path.exists(bag), "rosbag record wrote nothing"
+    return bag
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory):
+    tmp = str(tmp_path_factory.mktemp("bags"))
+    return {"curve": record(tmp, "curve", CURVE, (20.5, 16.6), 0.4, 0.15),
+            "reach": record(tmp, "reach", REACH, (11.5, 9.0), 0.45, 0.0),
+            "dir": tmp}
+
+
+def run_cli(*args):
+    return subprocess.run([BUILD_DATASET, "--no-progress", *args], capture_output=True, text=True, timeout=120)
+
+
+@pytest.fixture(scope="module")
+def curve_h5(bags, tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("ds") / "curve.h5")
+    r = run_cli("--bags", bags["curve"], "--out", out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
+# -- reading a bag back by hand ---------------------------------------------------------
+
+def yaw_of(q):
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def read_back(bag_path):
+    """Per stamp (ns): odom pose/twist, map->odom, tracked persons, G, sub-goal; scans; cmds."""
+    out = collections.defaultdict(dict)
+    with rosbag.Bag(bag_path) as bag:
+        for topic, msg, _ in bag.read_messages():
+            if topic == "/odom":
+                p = msg.pose.pose
+                out[msg.header.stamp.to_nsec()]["odom"] = (p.position.x, p.position.y, yaw_of(p.orientation),
+                                                           msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+            elif topic == "/tf":
+                for tr in msg.transforms:
+                    if tr.header.frame_id == "map" and tr.child_frame_id == "odom":
+                        out[tr.header.stamp.to_nsec()]["map_odom"] = (
+                            tr.transform.translation.x, tr.transform.translation.y, yaw_of(tr.transform.rotation))
+            elif topic == "/tracked_persons":
+                out[msg.header.stamp.to_nsec()]["persons"] = {p.id: (p.pose.position.x, p.pose.position.y)
+                                                              for p in msg.persons}
+            elif topic == "/global_plan/sampled":
+                out[msg.header.stamp.to_nsec()]["G"] = [(q.pose.position.x, q.pose.position.y) for q in msg.poses]
+            elif topic == "/global_plan/subgoal":
+                out[msg.header.stamp.to_nsec()]["subgoal"] = (msg.pose.position.x, msg.pose.position.y,
+                                                              yaw_of(msg.pose.orientation))
+            elif topic == "/scan":
+                out[msg.header.stamp.to_nsec()]["scan"] = np.array(msg.ranges)
+            elif topic == "/sim/state":
+                out[msg.header.stamp.to_nsec()]["state"] = msg
+    return out
+
+
+def ns(t):
+    return int(round(t * 1e9))
+
+
+def in_frame(pose, p):
+    """Point p (x, y) of pose's parent frame, expressed in pose's frame (by hand)."""
+    x, y, th = pose
+    dx, dy = p[0] - x, p[1] - y
+    return (math.cos(th) * dx + math.sin(th) * dy, -math.sin(th) * dx + math.cos(th) * dy)
+
+
+def map_pose(rec):
+    mx, my, myaw = rec["map_odom"]
+    ox, oy, oyaw = rec["odom"][:3]
+    return (mx + math.cos(myaw) * ox - math.sin(myaw) * oy, my + math.sin(myaw) * ox + math.cos(myaw) * oy,
+            myaw + oyaw)
+
+
+# -- the converter on a real simulator bag ----------------------------------------------
+
+def test_shapes_types_and_attributes(curve_h5, bags):
+    with h5py.File(curve_h5, "r") as h:
+        n = h["t"].shape[0]
+        assert n >= 5
+        expect = {"ranges": ((n, 1080), np.float16), "plan": ((n, 10, 2), np.float32),
+                  "subgoal": ((n, 3), np.float32), "odom": ((n, 2), np.float32), "people": ((n, 10, 10), np.float32),
+                  "people_mask": ((n, 10), np.float32), "cmd": ((n, 2), np.float32),
+                  "future": ((n, 5, 4), np.float32), "episode": ((n,), np.int32), "t": ((n,), np.float64),
+                  "pose_map": ((n, 3), np.float64)}
+        for name, (shape, dtype) in expect.items():
+            assert h[name].shape == shape and h[name].dtype == dtype, name
+            assert np.all(np.isfinite(h[name][:])), name
+        assert h.attrs["schema_version"] == D.SCHEMA_VERSION
+        assert F.FeatureSpec.from_json(h.attrs["feature_spec"]) == SPEC
+        assert h.attrs["feature_fingerprint"] == SPEC.fingerprint()
+        ep = h["episodes"]
+        assert ep["bag"].asstr()[0] == "curve.bag" and ep["scenario"].asstr()[0] == "curve"
+        assert ep["outcome"].asstr()[0] == "timeout" and ep["cmd_alignment"].asstr()[0] == "fifo"
+        assert ep["count"][0] == n and ep["first"][0] == 0 and np.all(h["episode"][:] == 0)
+        assert len(h["skipped"]["bag"]) == 0
+        # 2 Hz on the 10 Hz ticks, from the first tick; the last 5 s are dropped (no future, not at the goal)
+        t = h["t"][:]
+        np.testing.assert_allclose(np.diff(t), 0.5, atol=1e-6)
+        assert t[0] == pytest.approx(1.0)
+        assert t[-1] <= 1.0 + 8.0 - 5.0 + 1e-6
+
+
+def test_inputs_equal_the_messages_transformed_by_hand(curve_h5, bags):
+    rec = read_back(bags["curve"])
+    with h5py.File(curve_h5, "r") as h:
+        t, plan, sub, odom, ranges = h["t"][:], h["plan"][:], h["subgoal"][:], h["odom"][:], h["ranges"][:]
+        pose_map = h["pose_map"][:]
+    checked_g = 0
+    for i, ti in enumerate(t):
+        r = rec[ns(ti)]
+        # lidar: the scan of that tick (float16: within 4 mm at <= 10 m)
+        want = np.clip(np.nan_to_num(r["scan"], nan=10.0, posinf=10.0, neginf=0.0), 0, 10)
+        np.testing.assert_allclose(ranges[i].astype(np.float64), want, atol=4e-3)
+        np.testing.assert_allclose(odom[i], r["odom"][3:], atol=1e-6)
+        pm = map_pose(r)
+        np.testing.assert_allclose(pose_map[i], pm, atol=1e-9)
+        if "G" in r:  # the planner's own G, in the robot frame
+            np.testing.assert_allclose(plan[i], [in_frame(pm, p) for p in r["G"]], atol=1e-5)
+            sx, sy, syaw = r["subgoal"]
+            lx, ly = in_frame(pm, (sx, sy))
+            rel = (syaw - pm[2] + math.pi) % (2 * math.pi) - math.pi
+            np.testing.assert_allclose(sub[i], [math.atan2(ly, lx), min(math.hypot(lx, ly), 10.0), rel], atol=1e-5)
+            checked_g += 1
+    assert checked_g >= 2, "the planner published G for too few sample ticks to check"
+
+
+def test_future_labels_equal_the_odometry_read_back(curve_h5, bags):
+    rec = read_back(bags["curve"])
+    with h5py.File(curve_h5, "r") as h:
+        t, future = h["t"][:], h["future"][:]
+    for i, ti in enumerate(t):
+        x0, y0, th0 = rec[ns(ti)]["odom"][:3]
+        for k in range(5):
+            x, y, th = rec[ns(ti + k + 1.0)]["odom"][:3]
+            lx, ly = in_frame((x0, y0, th0), (x, y))
+            np.testing.assert_allclose(future[i, k], [lx, ly, math.cos(th - th0), math.sin(th - th0)], atol=1e-5)
+    # the robot drove a left curve: ahead and to the left, heading turned left
+    assert np.all(future[:, 4, 0] > 1.0) and np.all(future[:, 4, 1] > 0.0) and np.all(future[:, 4, 3] > 0.0)
+
+
+def test_people_equal_the_tracked_persons_read_back(curve_h5, bags):
+    rec = read_back(bags["curve"])
+    with h5py.File(curve_h5, "r") as h:
+        t, people, mask = h["t"][:], h["people"][:], h["people_mask"][:]
+    seen_walker = False
+    for i, ti in enumerate(t):
+        r = rec[ns(ti)]
+        pose = r["odom"][:3]
+        rows = []
+        for pid, p in r["persons"].items():
+            hist = []
+            for j in range(5):
+                tj = ti - 0.4 * j
+                # latest message at or before tj that holds pid, else the oldest one that does
+                cands = sorted(s for s, v in rec.items() if "persons" in v and pid in v["persons"])
+                before = [s for s in cands if s <= ns(tj) + 1000]
+                hist.append(in_frame(pose, rec[before[-1] if before else cands[0]]["persons"][pid]))
+            d = math.hypot(*hist[0])
+            if d <= 10.0:
+                rows.append((d, pid, np.array(hist).reshape(-1)))
+        rows.sort(key=lambda row: (row[0], row[1]))
+        assert mask[i].sum() == len(rows[:10])
+        for k, (_, _, row) in enumerate(rows[:10]):
+            np.testing.assert_allclose(people[i, k], row, atol=1e-5)
+            seen_walker |= np.ptp(row[0::2]) > 0.2 or np.ptp(row[1::2]) > 0.2
+        assert np.all(people[i, len(rows):] == 0)
+    assert seen_walker, "no moving person in the history: the test checks nothing dynamic"
+
+
+def test_cmd_is_the_command_answering_the_tick(curve_h5):
+    with h5py.File(curve_h5, "r") as h:
+        cmd = h["cmd"][:]
+    # the trivial controller answers every scan with (v, w) or, blocked ahead, (0, 0.8)
+    for c in cmd:
+        assert tuple(np.round(c, 5)) in {(0.4, 0.15), (0.0, 0.8)}
+
+
+def test_sample_plan_equals_the_cpp_planner_G(bags):
+    """Our sample_plan from the full global_plan reproduces every global_plan/sampled message bit for bit."""
+    compared = 0
+    for name in ("curve", "reach"):
+        rec = read_back(bags[name])
+        plans = []
+        with rosbag.Bag(bags[name]) as bag:
+            for _, msg, _ in bag.read_messages(topics=["/global_plan"]):
+                plans.append((msg.header.stamp.to_nsec(),
+                              np.array([(q.pose.position.x, q.pose.position.y) for q in msg.poses])))
+        plans.sort(key=lambda p: p[0])
+        current, hint = None, None
+        for stamp in sorted(s for s, v in rec.items() if "G" in v):
+            path = [p for p in plans if p[0] <= stamp][-1][1]
+            if path is not current:
+                current, hint = path, 0
+            pm = map_pose(rec[stamp])
+            g, hint = F.sample_plan(path, pm[:2], hint)
+            assert np.array_equal(g, np.array(rec[stamp]["G"])), stamp
+            sx, sy, syaw = F.subgoal_pose_from_path(path, hint, pm[:2])
+            assert (sx, sy) == rec[stamp]["subgoal"][:2]
+            assert syaw == pytest.approx(rec[stamp]["subgoal"][2], abs=1e-9)
+            compared += 1
+    assert compared >= 20
+
+
+def test_reached_goal_pads_the_labels_with_the_final_pose(bags, tmp_path):
+    out = str(tmp_path / "reach.h5")
+    r = run_cli("--bags", bags["reach"], "--out", out)
+    assert r.returncode == 0, r.stderr
+    rec = read_back(bags["reach"])
+    final = rec[max(s for s, v in rec.items() if "odom" in v)]["odom"][:3]
+    with h5py.File(out, "r") as h:
+        assert h["episodes"]["outcome"].asstr()[0] == "reached"
+        t, future, cmd = h["t"][:], h["future"][:], h["cmd"][:]
+    t_end = max(s for s, v in rec.items() if "odom" in v) * 1e-9
+    assert t[-1] > t_end - 1.0          # the samples run to the end of the episode
+    x0, y0, th0 = rec[ns(t[-1])]["odom"][:3]
+    np.testing.assert_allclose(future[-1, 4, :2], in_frame((x0, y0, th0), final[:2]), atol=1e-5)
+    np.testing.assert_allclose(future[-1, :, :], np.repeat(future[-1, 4:], 5, axis=0), atol=1e-5)
+    # straight ahead at 0.45 m/s: x grows about v per second, y and yaw stay about zero
+    assert np.all(np.abs(future[:, :, 1]) < 0.05) and np.all(future[:, :, 2] > 0.999)
+    assert future[0, 0, 0] == pytest.approx(0.45, abs=0.1)
+    assert np.all(np.round(cmd, 5) == [0.45, 0.0]) or np.all(np.isin(np.round(cmd[:, 1], 5), [0.0, 0.8]))
+
+
+def test_real_robot_bag_with_only_the_full_global_plan(bags, curve_h5, tmp_path):
+    """Without global_plan/sampled, global_plan/subgoal, sim/state, clock: G and the sub-goal come from
+    sample_plan / the 2 m look-ahead and equal the planner's wherever it published them."""
+    robot_bag = str(tmp_path / "robot.bag")
+    with rosbag.Bag(bags["curve"]) as src, rosbag.Bag(robot_bag, "w") as dst:
+        for topic, msg, t in src.read_messages():
+            if topic not in ("/global_plan/sampled", "/global_plan/subgoal", "/sim/state", "/sim/episode", "/clock"):
+                dst.write(topic, msg, t)
+    out = str(tmp_path / "robot.h5")
+    r = run_cli("--bags", robot_bag, "--out", out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rec = read_back(bags["curve"])
+    with h5py.File(out, "r") as h, h5py.File(curve_h5, "r") as ref:
+        assert h["episodes"]["scenario"].asstr()[0] == "" and h["episodes"]["outcome"].asstr()[0] == "unknown"
+        t = h["t"][:]
+        assert np.array_equal(t, ref["t"][:])
+        for name in ("ranges", "odom", "people", "people_mask", "cmd", "future"):
+            assert np.array_equal(h[name][:], ref[name][:]), name
+        with_g = [i for i, ti in enumerate(t) if "G" in rec[ns(ti)]]
+        assert with_g
+        for i in with_g:
+            np.testing.assert_allclose(h["plan"][i], ref["plan"][i], atol=1e-6)
+            np.testing.assert_allclose(h["subgoal"][i], ref["subgoal"][i], atol=1e-6)
+
+
+def test_deterministic(bags, curve_h5, tmp_path):
+    out = str(tmp_path / "again.h5")
+    assert run_cli("--bags", bags["curve"], "--out", out).returncode == 0
+    with h5py.File(out, "r") as a, h5py.File(curve_h5, "r") as b:
+        for name in a:
+            if isinstance(a[name], h5py.Dataset):
+                assert np.array_equal(a[name][:], b[name][:]), name
+    with open(out, "rb") as fa, open(curve_h5, "rb") as fb:
+        assert fa.read() == fb.read()
+
+
+# -- bad input ------------------------------------------------------------------------
+
+def test_bag_missing_topics_names_them(tmp_path):
+    if not os.path.exists(HOKUYO_BAG):
+        pytest.skip("real Hokuyo bag not available")
+    out = str(tmp_path / "x.h5")
+    r = run_cli("--bags", HOKUYO_BAG, "--out", out)
+    assert r.returncode == 1
+    lines = [line for line in (r.stdout + r.stderr).splitlines() if line.strip()]
+    assert len(lines) == 1, lines
+    for topic in ("/odom", "/tf", "/tracked_persons", "/cmd_vel", "/global_plan"):
+        assert topic in lines[0]
+    assert HOKUYO_BAG in lines[0] and "/scan" not in lines[0].split("missing topics:")[1]
+    assert not os.path.exists(out)
+
+
+def test_multi_bag_run_skips_bad_bags_and_keeps_the_good_ones(bags, curve_h5, tmp_path):
+    # a bag without tracked_persons, and one cut in half
+    no_people = str(tmp_path / "b_no_people.bag")
+    with rosbag.Bag(bags["curve"]) as src, rosbag.Bag(no_people, "w") as dst:
+        for topic, msg, t in src.read_messages():
+            if topic != "/tracked_persons":
+                dst.write(topic, msg, t)
+    cut = str(tmp_path / "c_cut.bag")
+    size = os.path.getsize(bags["curve"])
+    subprocess.run(f"head -c {size // 2} {bags['curve']} > {cut}", shell=True, check=True)
+    good = str(tmp_path / "a_curve.bag")
+    os.symlink(bags["curve"], good)
+    out, index = str(tmp_path / "m.h5"), str(tmp_path / "index.json")
+    r = run_cli("--bags", cut, no_people, good, "--out", out, "--index", index)
+    assert r.returncode == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if line.strip()]
+    assert len(warnings) == 2, warnings
+    assert any("b_no_people.bag" in w and "/tracked_persons" in w for w in warnings)
+    assert any("c_cut.bag" in w and ("unindexed" in w or "corrupt" in w) for w in warnings)
+    assert "Traceback" not in r.stderr
+    assert "3 bag(s): 1 converted, 2 skipped" in r.stdout
+    rows = {row["bag"]: row for row in json.load(open(index))}
+    assert [row["bag"] for row in json.load(open(index))] == ["a_curve.bag", "b_no_people.bag", "c_cut.bag"]
+    assert rows["a_curve.bag"]["status"] == "converted"
+    assert rows["b_no_people.bag"]["status"] == "skipped (missing topics)"
+    assert rows["c_cut.bag"]["status"] == "skipped (corrupt)"
+    with h5py.File(out, "r") as h, h5py.File(curve_h5, "r") as ref:
+        assert sorted(h["skipped"]["bag"].asstr()[:]) == ["b_no_people.bag", "c_cut.bag"]
+        for name in ("ranges", "plan", "subgoal", "people", "cmd", "future", "t"):
+            assert np.array_equal(h[name][:], ref[name][:]), name
+
+
+def test_only_bag_truncated_is_one_error_line(bags, tmp_path):
+    cut = str(tmp_path / "cut.bag")
+    with open(bags["reach"], "rb") as f:
+        data = f.read()
+    with open(cut, "wb") as f:
+        f.write(data[: len(data) // 2])
+    r = run_cli("--bags", cut, "--out", str(tmp_path / "x.h5"))
+    assert r.returncode == 1
+    lines = [line for line in (r.stdout + r.stderr).splitlines() if line.strip()]
+    assert len(lines) == 1 and "cut.bag" in lines[0], lines
+
+
+# -- cmd_vel alignment on a synthetic record ---------------------------------------------
+
+def test_align_commands_fifo_survives_recorder_reordering():
+    data = D.BagData()
+    data.scan_stamps = [1.0 + 0.1 * k for k in range(6)]
+    # written order: s0 c0 s1 s2 c1 c2 c3 s3 s4 c4 s5 c5 (the recorder lags on one connection or the other)
+    data.cmd_after = [1, 3, 3, 3, 5, 6]
+    data.cmds = [(k, 0.0) for k in range(6)]
+    idx, mode = D.align_commands(data)
+    assert mode == "fifo" and list(idx) == [0, 1, 2, 3, 4, 5]
+    idx, mode = D.align_commands(data, "after")
+    assert mode == "after" and list(idx) == [0, 1, 1, 4, 4, 5]  # what "first command after the scan" would say
+    # a teleoperated robot: commands at twice the scan rate -> after
+    data.cmd_after = [0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6]
+    data.cmds = [(k, 0.0) for k in range(12)]
+    idx, mode = D.align_commands(data)
+    assert mode == "after" and list(idx) == [1, 3, 5, 7, 9, 11]
+
+
+def test_tf_tree_chain_interpolation_and_hold():
+    tf = D.TfTree2D(hold=0.5)
+    tf.add("map", "odom", 1.0, 1.0, 0.0, 0.0)
+    tf.add("map", "odom", 2.0, 2.0, 0.0, math.pi / 2)
+    tf.add("odom", "base_link", 1.5, 1.0, 0.0, 0.0)
+    tf.add("base_link", "laser", 0.0, 0.25, 0.0, 0.0, static=True)
+    x, y, th = tf.lookup("map", "odom", 1.5)
+    assert (x, y, th) == pytest.approx((1.5, 0.0, math.pi / 4))
+    x, y, th = tf.lookup("map", "laser", 2.0)
+    assert (x, y, th) == pytest.approx((2.0, 1.25, math.pi / 2))
+    x, y, th = tf.lookup("laser", "map", 2.0)
+    assert F.compose((2.0, 1.25, math.pi / 2), (x, y, th)) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    assert tf.lookup("map", "odom", 2.4)[0] == pytest.approx(2.0)   # held
+    with pytest.raises(LookupError):
+        tf.lookup("map", "odom", 2.6)
+    with pytest.raises(LookupError):
+        tf.lookup("map", "camera", 1.0)
