@@ -89,7 +89,7 @@ LaserScan castScan(const planning::OccupancyGrid& world, const Pose2& laser, con
       const double b = dx * c + dy * s, disc = b * b - (dx * dx + dy * dy - 0.0625);
       if (disc >= 0.0 && b - std::sqrt(disc) > 0.0) r = std::min(r, b - std::sqrt(disc));
     }
-    for (double t = 0.0; t < std::min(r, 12.0); t += 0.01)
+    for (double t = 0.0; t < std::min(r, 8.0); t += 0.02)
       if (occupiedAt(world, laser.x + t * c, laser.y + t * s)) {
         r = t;
         break;

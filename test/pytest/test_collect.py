@@ -16,7 +16,8 @@ pytestmark = pytest.mark.skipif(not os.path.exists(os.path.join(BIN, "navstack_n
 
 
 def run_collect(out, fault="", timeout=240, extra=()):
-    env = dict(os.environ, DLN_WORKER_FAULT=fault)
+    # Every process of the run inherits DLN_RUN_TAG, so leftovers can be found in /proc.
+    env = dict(os.environ, DLN_WORKER_FAULT=fault, DLN_RUN_TAG=str(out))
     return subprocess.run([sys.executable, COLLECT, "--out", str(out), "--suites", "E1", "--limit", "2",
                            "--workers", "1", *extra], env=env, capture_output=True, text=True, timeout=timeout)
 
@@ -51,13 +52,19 @@ def test_crashed_worker_is_replaced_and_the_episode_retried_once(tmp_path):
     assert "worker exited" in result.stderr
 
 
-def node_processes():
-    out = subprocess.run(["pgrep", "-f", os.path.join(BIN, "")], capture_output=True, text=True).stdout
-    return set(out.split())
+def processes_tagged(tag):
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/environ", "rb") as f:
+                if f"DLN_RUN_TAG={tag}".encode() in f.read().split(b"\0"):
+                    found.append(pid)
+        except OSError:
+            pass
+    return found
 
 
 def test_hung_worker_is_killed_after_the_timeout(tmp_path):
-    before = node_processes()
     result = run_collect(tmp_path, fault="hang:E1_train_00001", extra=("--episode-timeout", "4"))
     assert result.returncode == 0, result.stderr[-2000:]
     by_name = {r["name"]: r for r in rows(tmp_path)}
@@ -65,5 +72,4 @@ def test_hung_worker_is_killed_after_the_timeout(tmp_path):
     assert by_name["E1_train_00001"]["outcome"] == "error"
     assert "worker hung" in result.stderr
     # No worker and no node of the killed workers survives.
-    assert subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True).returncode == 1
-    assert node_processes() - before == set()
+    assert processes_tagged(tmp_path) == []

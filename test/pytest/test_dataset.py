@@ -39,6 +39,7 @@ start: [9.0, 9.0, 0.0]
 goal: [20.5, 16.6]
 obstacles:
   - {type: box, center: [14.2, 9.0], size: [0.6, 0.6, 0.6], yaw: 0.0}
+  - {type: cylinder, center: [11.0, 10.4], radius: 0.3, height: 0.6}
 people:
   - {start: [12.5, 12.8], static: true, group: 0}
   - {start: [13.2, 12.8], static: true, group: 0}
@@ -51,6 +52,26 @@ time_limit: 20.0
 start: [9.0, 9.0, 0.0]
 goal: [11.5, 9.0]
 """
+
+
+def wait_connected(stack, node, topics, timeout=15.0):
+    """Until ``node`` has an outbound connection (to the recorder) on each of ``topics``."""
+    import xmlrpc.client
+    master = xmlrpc.client.ServerProxy(stack.uri)
+    deadline = time.time() + timeout
+    while True:
+        try:
+            code, _, uri = master.lookupNode("/test", node)
+            if code == 1:
+                _, _, info = xmlrpc.client.ServerProxy(uri).getBusInfo("/test")
+                out = {c[4] for c in info if c[2] in ("o", "out")}
+                if all(t in out for t in topics):
+                    return
+        except OSError:
+            pass
+        stack.check_alive()
+        assert time.time() < deadline, f"{node}: the recorder did not connect to {topics}"
+        time.sleep(0.05)
 
 
 def record(tmp, name, scenario_text, goal, v, w):
@@ -67,9 +88,11 @@ def record(tmp, name, scenario_text, goal, v, w):
         stack.start("goal", ["rostopic", "pub", "--latch", "move_base_simple/goal", "geometry_msgs/PoseStamped",
                              "{header: {frame_id: map}, pose: {position: {x: %s, y: %s}, orientation: {w: 1.0}}}" % goal])
         stack.start("rosbag", ["rosbag", "record", "-O", bag, "--lz4", *TOPICS])
-        time.sleep(1.0)  # the planner gets its map and goal before the first tick
         sim = stack.node("sim", "sim_node", {"scenario": scenario, "map_dirs": os.path.join(REPO, "worlds", "maps"),
                                              "on_episode_end": "exit", "min_state_subscribers": 1})
+        # the sim ticks once a controller exists: first let the recorder connect to everything
+        wait_connected(stack, "/sim", ["/scan", "/odom", "/tf", "/tracked_persons", "/sim/state", "/clock"])
+        wait_connected(stack, "/global_planner", ["/global_plan", "/global_plan/sampled", "/global_plan/subgoal"])
         stack.node("controller", "trivial_controller_node", {"v": v, "w": w})
         deadline = time.time() + 30
         while sim.poll() is None and time.time() < deadline:
@@ -217,8 +240,8 @@ def test_future_labels_equal_the_odometry_read_back(curve_h5, bags):
             x, y, th = rec[ns(ti + k + 1.0)]["odom"][:3]
             lx, ly = in_frame((x0, y0, th0), (x, y))
             np.testing.assert_allclose(future[i, k], [lx, ly, math.cos(th - th0), math.sin(th - th0)], atol=1e-5)
-    # the robot drove a left curve: ahead and to the left, heading turned left
-    assert np.all(future[:, 4, 0] > 1.0) and np.all(future[:, 4, 1] > 0.0) and np.all(future[:, 4, 3] > 0.0)
+    # the robot drove a left curve (and turned left in place before the cylinder)
+    assert np.all(future[:, 4, 3] > 0.0) and future[0, 4, 0] > 1.0
 
 
 def test_people_equal_the_tracked_persons_read_back(curve_h5, bags):
@@ -250,12 +273,33 @@ def test_people_equal_the_tracked_persons_read_back(curve_h5, bags):
     assert seen_walker, "no moving person in the history: the test checks nothing dynamic"
 
 
-def test_cmd_is_the_command_answering_the_tick(curve_h5):
+def expected_trivial_command(scan, v=0.4, w=0.15):
+    """What trivial_controller_node answers to this scan: (v, w), or (0, 0.8) when blocked ahead."""
+    r = np.asarray(scan.ranges, dtype=np.float64)
+    a = scan.angle_min + np.arange(len(r)) * scan.angle_increment
+    ok = (np.abs(a) < 0.52) & np.isfinite(r) & (r >= scan.range_min)
+    return (0.0, 0.8) if ok.any() and r[ok].min() < 0.8 else (v, w)
+
+
+def test_cmd_is_the_command_answering_the_tick(curve_h5, bags):
+    """The recorded command of a sample is the controller's answer to that sample's own scan, at every tick
+    (the trivial controller's answer depends on the scan, so a shifted pairing shows)."""
+    with rosbag.Bag(bags["curve"]) as bag:
+        scans = [msg for _, msg, _ in bag.read_messages(topics=["/scan"])]
+    data = D.read_bag(bags["curve"], {k: v[0] for k, v in D.TOPICS.items()}, SPEC)
+    idx, mode = D.align_commands(data)
+    assert mode == "fifo" and len(idx) == len(scans)
+    turning = 0
+    for k, scan in enumerate(scans):
+        want = expected_trivial_command(scan)
+        if idx[k] >= 0:
+            np.testing.assert_allclose(data.cmds[idx[k]], want, atol=1e-9)
+        turning += want[0] == 0.0
+    assert 0 < turning < len(scans), "the run never (or always) turned in place: alignment untested"
+    by_stamp = {s.header.stamp.to_nsec(): s for s in scans}
     with h5py.File(curve_h5, "r") as h:
-        cmd = h["cmd"][:]
-    # the trivial controller answers every scan with (v, w) or, blocked ahead, (0, 0.8)
-    for c in cmd:
-        assert tuple(np.round(c, 5)) in {(0.4, 0.15), (0.0, 0.8)}
+        for ti, c in zip(h["t"][:], h["cmd"][:]):
+            np.testing.assert_allclose(c, expected_trivial_command(by_stamp[ns(ti)]), atol=1e-6)
 
 
 def test_sample_plan_equals_the_cpp_planner_G(bags):
