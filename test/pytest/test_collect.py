@@ -50,6 +50,7 @@ def test_crashed_worker_is_replaced_and_the_episode_retried_once(tmp_path):
     assert by_name["E1_train_00001"]["outcome"] == "reached"
     assert by_name["E1_train_00000"]["outcome"] == "error"  # crashed on both tries, then given up
     assert "worker exited" in result.stderr
+    assert processes_tagged(tmp_path) == []  # the dead worker's nodes were reaped
 
 
 def processes_tagged(tag):
