@@ -27,7 +27,6 @@ GOAL_TOLERANCE = 0.5      # m, DESIGN §6
 STAMP_TOL = 1e-3          # s: two stamps this close are the same tick
 ODOM_HOLD = 0.1           # s: a scan this much after the last odometry still uses it
 TF_HOLD = 0.5             # s: a transform is held this long beyond its last (or before its first) sample
-FIFO_SLACK = 50         # scans: how far (in written order) the recorder may lag a command behind its scan or the reverse
 MAX_POSE_GAP = 1.0        # s: no interpolation across a longer odometry gap
 
 # key -> (default topic, accepted types (None: any, read duck-typed), required)
@@ -182,7 +181,10 @@ def _person_list(msg):
         if pid is None:
             pid = getattr(p, "track_id", getattr(p, "object_id", None))
         pose = getattr(p, "pose", None)
-        pos = getattr(getattr(pose, "pose", pose), "position", None) if pose is not None else getattr(p, "position", None)
+        if pose is not None:
+            pos = getattr(getattr(pose, "pose", pose), "position", None)
+        else:
+            pos = getattr(p, "position", None)
         if pid is None or pos is None:
             raise BagError("error", "tracked person without id or position")
         try:
@@ -271,7 +273,8 @@ def _read_messages(bag, present, spec):
             take, due = _select(stamp, due, period, tol)
             if take:
                 r, outside = F.lidar_input_from_msg(msg, spec, return_outside=True)
-                geom = (len(msg.ranges), round(msg.angle_min, 6), round(msg.angle_increment, 8), round(msg.range_max, 3))
+                geom = (len(msg.ranges), round(msg.angle_min, 6), round(msg.angle_increment, 8),
+                        round(msg.range_max, 3))
                 data.geometries.setdefault(geom, outside)
                 data.selected.append(len(data.scan_stamps))
                 data.ranges.append(r)
@@ -290,7 +293,8 @@ def _read_messages(bag, present, spec):
         elif key == "persons":
             data.persons.append((_sec(msg.header.stamp), _frame(msg.header.frame_id), _person_list(msg)))
         elif key in ("sampled", "plan"):
-            pts = np.array([(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses], dtype=np.float64).reshape(-1, 2)
+            pts = np.array([(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses],
+                           dtype=np.float64).reshape(-1, 2)
             stamp = _sec(msg.header.stamp) or _t.to_sec()
             (data.sampled if key == "sampled" else data.plans).append((stamp, _frame(msg.header.frame_id), pts))
         elif key == "subgoal":
@@ -310,36 +314,69 @@ def _read_messages(bag, present, spec):
 # --------------------------------------------------------------------------------------
 # cmd_vel alignment
 
-def align_commands(data, mode="auto"):
-    """Command index for every scan (-1: none) and the mode used.
+def command_agreement(data, cmd_of_scan):
+    """How often the odometry moves toward the command paired with a scan: (agree, total).
 
-    fifo: the k-th cmd_vel (after the first scan) answers the k-th scan. In lockstep the
-    controller answers every tick exactly once, but the recorder writes each topic from its
-    own connection: a command may be written after the next tick's scan, or even before
-    the scan it answers, so the written order alone mis-pairs them. after: the first
-    cmd_vel written after the scan (free-running robots, teleoperation at its own rate).
-    auto: fifo when there is one command per scan (the last scan may lack one), the k-th
-    command is written within FIFO_SLACK scans of the k-th scan, and the simulator (if
-    any) reports no missed deadline; after otherwise.
+    For every scan k with a command and odometry stamped like scans k and k+1, each of v, w
+    whose command differs from the measured velocity by more than 0.05 m/s / 0.1 rad/s counts;
+    it agrees when the velocity at k+1 changed in the command's direction. A correct pairing
+    agrees nearly always in simulation (the command acts from k to k+1); a pairing off by a
+    tick does not.
+    """
+    by_stamp = {int(round(o[0] * 1e6)): o for o in data.odom}
+    agree = total = 0
+    for k in range(len(data.scan_stamps) - 1):
+        c = cmd_of_scan[k]
+        if c < 0:
+            continue
+        a = by_stamp.get(int(round(data.scan_stamps[k] * 1e6)))
+        b = by_stamp.get(int(round(data.scan_stamps[k + 1] * 1e6)))
+        if a is None or b is None:
+            continue
+        for cmd, v0, v1, threshold in ((data.cmds[c][0], a[4], b[4], 0.05), (data.cmds[c][1], a[5], b[5], 0.1)):
+            if abs(cmd - v0) > threshold:
+                total += 1
+                agree += (v1 - v0) * (cmd - v0) > 0
+    return agree, total
+
+
+def align_commands(data, mode="auto"):
+    """Command index for every scan (-1: none), the mode used and command_agreement of the result.
+
+    fifo: the k-th cmd_vel written after the first scan answers the k-th scan. In lockstep
+    the controller answers every tick exactly once, but rosbag record writes each topic
+    from its own connection and lags on the heavy ones (in the simulator at 20x real time
+    the scans were seen written up to 55 ticks behind the commands), so the written order
+    says little about which tick a command answers; the count does. One command fewer than
+    scans: the final tick's answer is missing, unless the odometry says the first one is
+    (command_agreement decides). after: the first cmd_vel written after the scan
+    (free-running robots, teleoperation at its own rate). auto: fifo when there are as many
+    commands as scans, or one fewer, and the simulator, if any, reports no missed deadline;
+    after otherwise.
     """
     n_scans, n_cmds = len(data.scan_stamps), len(data.cmds)
     first = bisect.bisect_right(data.cmd_after, 0)  # commands written before any scan answer nothing
     cmd_idx = list(range(first, n_cmds))
     missed = max((s[6] for s in data.states), default=0)
-    fifo_ok = (len(cmd_idx) in (n_scans, n_scans - 1)
-               and all(abs(data.cmd_after[c] - (k + 1)) <= FIFO_SLACK for k, c in enumerate(cmd_idx)))
     if mode == "auto":
-        mode = "fifo" if fifo_ok and missed == 0 else "after"
+        mode = "fifo" if len(cmd_idx) in (n_scans, n_scans - 1) and missed == 0 else "after"
     out = np.full(n_scans, -1, dtype=np.int64)
     if mode == "fifo":
         for k, c in enumerate(cmd_idx[:n_scans]):
             out[k] = c
+        if len(cmd_idx) == n_scans - 1 and n_scans > 1:
+            lost_first = np.full(n_scans, -1, dtype=np.int64)
+            lost_first[1:] = cmd_idx
+            a0, t0 = command_agreement(data, out)
+            a1, t1 = command_agreement(data, lost_first)
+            if t1 - a1 < t0 - a0 and t0 - a0 >= 2:
+                return lost_first, "fifo (first command lost)", (a1, t1)
     else:
         after = np.asarray(data.cmd_after, dtype=np.int64)
         for k in range(n_scans):
             j = int(np.searchsorted(after, k + 1))  # first command with > k scans before it
             out[k] = j if j < n_cmds else -1
-    return out, mode
+    return out, mode, command_agreement(data, out)
 
 
 # --------------------------------------------------------------------------------------
@@ -353,6 +390,7 @@ class _PlanCursor:
         self.stamps = [p[1][0] for p in self.plans]
         self.spec = spec
         self.current = None
+        self.arc = None
         self.hint = None
 
     def at(self, t):
@@ -362,6 +400,7 @@ class _PlanCursor:
         plan = self.plans[i][1]
         if plan is not self.current:
             self.current = plan
+            self.arc = F.path_arc_lengths(plan[2])
             self.hint = 0  # the planner restarts its hint at 0 after every new plan
         return plan if len(plan[2]) else None
 
@@ -372,7 +411,7 @@ class _PlanCursor:
             return None
         s = self.spec
         g, closest = F.sample_plan(plan[2], robot_xy, self.hint, s.plan_points, s.plan_spacing,
-                                   s.plan_search_back, s.plan_search_ahead)
+                                   s.plan_search_back, s.plan_search_ahead, arc_lengths=self.arc)
         self.hint = closest
         return g, closest
 
@@ -437,9 +476,10 @@ def _subgoal_from_plan_points(points, robot_xy, lookahead):
 
 
 def build_samples(data, spec, cmd_mode="auto"):
-    """Phase 2: (list of episode dicts with their sample arrays, drop counts, cmd mode)."""
+    """Phase 2: (episode dicts with their sample rows, drop counts, cmd alignment mode, (agree, checked)
+    of command_agreement)."""
     drops = collections.Counter()
-    cmd_of_scan, mode = align_commands(data, cmd_mode)
+    cmd_of_scan, mode, agreement = align_commands(data, cmd_mode)
     odom = np.asarray(data.odom, dtype=np.float64).reshape(-1, 6)
     order = np.argsort(odom[:, 0], kind="stable")
     odom = odom[order]
@@ -452,6 +492,8 @@ def build_samples(data, spec, cmd_mode="auto"):
     subgoals = sorted(data.subgoals, key=lambda s: s[0])
     subgoal_t = [s[0] for s in subgoals]
     persons = sorted(enumerate(data.persons), key=lambda ip: (ip[1][0], ip[0]))
+    need_cursor = bool(data.plans) and any(
+        _near(sampled_t, data.scan_stamps[i]) < 0 or _near(subgoal_t, data.scan_stamps[i]) < 0 for i in data.selected)
     episodes = []
     for lo, hi, states in _segments(data):
         first_state, final_state = states if states else (None, None)
@@ -486,8 +528,9 @@ def build_samples(data, spec, cmd_mode="auto"):
                         continue
                     plist = [(pid,) + tuple(F.compose(T, (x, y, 0.0))[:2]) for pid, x, y in plist]
                 history.update(pt, plist)
-            # planner steps (hint chain) at every odometry message up to t
-            while next_odom < len(seg_idx) and seg_t[next_odom] <= t + STAMP_TOL:
+            # planner steps (hint chain) at every odometry message up to t, when G or the sub-goal
+            # of some tick must come from the full plan
+            while need_cursor and next_odom < len(seg_idx) and seg_t[next_odom] <= t + STAMP_TOL:
                 ot = seg_t[next_odom]
                 op = seg_pose[next_odom]
                 next_odom += 1
@@ -584,7 +627,7 @@ def build_samples(data, spec, cmd_mode="auto"):
             "duration": float(t_hi - t_lo),
             "rows": rows,
         })
-    return episodes, drops, mode
+    return episodes, drops, mode, agreement
 
 
 # --------------------------------------------------------------------------------------
@@ -658,7 +701,8 @@ class H5Writer:
         g.create_dataset("count", data=np.array(self.episodes["count"], dtype=np.int64), track_times=False)
         g.create_dataset("duration", data=np.array(self.episodes["duration"], dtype=np.float64), track_times=False)
         s = self.h5.create_group("skipped")
-        s.create_dataset("bag", data=np.array([b for b, _ in self.skipped], dtype=object), dtype=strs, track_times=False)
+        s.create_dataset("bag", data=np.array([b for b, _ in self.skipped], dtype=object), dtype=strs,
+                         track_times=False)
         s.create_dataset("reason", data=np.array([r for _, r in self.skipped], dtype=object), dtype=strs,
                          track_times=False)
         a = self.h5.attrs
@@ -740,12 +784,13 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
             name = os.path.basename(path)
             t0 = time.time()
             row = {"bag": name, "path": path, "status": "converted", "reason": "", "samples": 0, "episodes": 0,
-                   "cmd_alignment": "", "dropped": "", "seconds": 0.0}
+                   "cmd_alignment": "", "cmd_check": "", "dropped": "", "seconds": 0.0}
             try:
                 data = read_bag(path, topics, spec)
-                episodes, drops, mode = build_samples(data, spec, cmd_mode)
+                episodes, drops, mode, (agree, checked) = build_samples(data, spec, cmd_mode)
             except BagError as e:
-                kind = {"missing": "skipped (missing topics)", "corrupt": "skipped (corrupt)"}.get(e.kind, "skipped (error)")
+                kind = {"missing": "skipped (missing topics)",
+                        "corrupt": "skipped (corrupt)"}.get(e.kind, "skipped (error)")
                 row.update(status=kind, reason=str(e))
                 writer.skipped.append((name, str(e)))
                 if single:
@@ -770,7 +815,10 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
                 n += len(ep["rows"]["t"])
             total_drops.update(drops)
             ok_bags += 1
-            row.update(samples=n, episodes=len(episodes), cmd_alignment=mode,
+            if checked >= 20 and agree < 0.8 * checked:
+                _warn(f"warning: {path}: the odometry follows the paired cmd_vel at only {agree} of {checked} ticks "
+                      f"({mode}): the commands may be misaligned (try --cmd-align)")
+            row.update(samples=n, episodes=len(episodes), cmd_alignment=mode, cmd_check=f"{agree}/{checked}",
                        dropped=";".join(f"{k}={drops[k]}" for k in DROP_REASONS if drops[k]),
                        seconds=round(time.time() - t0, 3))
             if n == 0:
@@ -800,7 +848,8 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
 
 
 def write_index(path, rows):
-    fields = ["bag", "path", "status", "reason", "samples", "episodes", "cmd_alignment", "dropped", "seconds"]
+    fields = ["bag", "path", "status", "reason", "samples", "episodes", "cmd_alignment", "cmd_check", "dropped",
+              "seconds"]
     os.makedirs(os.path.dirname(os.path.abspath(path)) or ".", exist_ok=True)
     if path.endswith(".json"):
         with open(path, "w") as f:

@@ -44,9 +44,12 @@ H, people history [P = 10 people within 10 m, nearest first; k = 5 steps 0.4 s a
     data in shared/data), so real trajectories can be fed at their own rate; 5 steps span
     1.6 s. A person seen for less than 1.6 s is padded with the oldest known position; a
     person not in the latest tracker message is dropped; rows beyond the real people
-    are zeros and a mask (1 = real person) says which rows are people. People are kept in
-    the odom frame (continuous, unlike map) and forgotten after 2 s unseen; an id that
-    comes back after that, or jumps faster than 4 m/s, starts a new track (id reuse).
+    are zeros and a mask (1 = real person) says which rows are people; if the latest
+    message is older than 0.5 s there is nobody. People are kept in the odom frame
+    (continuous; map->odom jumps when a real robot relocalises) and expressed in the robot
+    frame at t with the odometry pose at t. A track not seen for 2 s is forgotten; an id
+    that comes back after that, or moves more than 4 m/s x gap + 0.5 m between two
+    sightings, starts a new track (a tracker reusing an id for someone else).
 
 L, the local plan / labels [5 poses at 1 s steps]
     Paper III-B: (x, y, cos t, sin t) at t+1 ... t+5 s in the robot frame at t, from the
@@ -56,8 +59,9 @@ L, the local plan / labels [5 poses at 1 s steps]
     goal: the expert stops there).
 
 Sampling rate of the dataset [2 Hz]
-    Every 5th 10 Hz tick: consecutive samples 0.1 s apart are nearly identical, 2 Hz keeps
-    the dataset small while still 10 samples per second of labels' horizon.
+    Every 5th tick of the 10 Hz simulation, on an anchored grid over the scan stamps:
+    samples 0.1 s apart are nearly identical (the robot moves <= 6 cm), so 2 Hz keeps the
+    dataset five times smaller at little loss; a 5 s label horizon still spans 10 samples.
 """
 import dataclasses
 import functools
@@ -70,8 +74,9 @@ import numpy as np
 
 __all__ = [
     "FeatureSpec", "DEFAULT_SPEC", "lidar_input", "lidar_input_from_msg", "plan_input", "subgoal_input",
-    "odom_input", "sample_plan", "closest_path_index", "sub_goal", "subgoal_pose_from_path", "PeopleHistory",
-    "future_pose_labels", "interpolate_pose", "wrap_angle", "yaw_from_quaternion", "to_robot_frame", "compose", "invert",
+    "odom_input", "sample_plan", "path_arc_lengths", "closest_path_index", "sub_goal", "subgoal_pose_from_path",
+    "PeopleHistory", "future_pose_labels", "interpolate_pose", "wrap_angle", "yaw_from_quaternion", "to_robot_frame",
+    "compose", "invert",
 ]
 
 
@@ -164,9 +169,10 @@ DEFAULT_SPEC = FeatureSpec()
 # small 2D geometry helpers (pose = (x, y, yaw))
 
 def wrap_angle(a):
-    """Angle(s) wrapped to [-pi, pi)."""
-    return (np.asarray(a, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi if np.ndim(a) else \
-        (float(a) + math.pi) % (2.0 * math.pi) - math.pi
+    """Angle(s) wrapped to [-pi, pi): a float for a scalar, an array for an array."""
+    if np.ndim(a):
+        return (np.asarray(a, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi
+    return (float(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def yaw_from_quaternion(q) -> float:
@@ -349,6 +355,11 @@ def odom_input(v, w) -> np.ndarray:
 # arithmetic the same (sequential arc lengths with the C library's hypot), so G computed
 # here equals the global planner's bit for bit.
 
+def path_arc_lengths(path_xy) -> np.ndarray:
+    """Cumulative length along the path at each point (the C++ arcLengths)."""
+    return _arc_lengths(np.asarray(path_xy, dtype=np.float64).reshape(-1, 2))
+
+
 def _arc_lengths(path: np.ndarray) -> np.ndarray:
     d = np.hypot(np.diff(path[:, 0]), np.diff(path[:, 1]))
     s = np.zeros(len(path))
@@ -377,18 +388,20 @@ def closest_path_index(path_xy, robot_xy, hint: Optional[int] = None,
 
 
 def sample_plan(path_xy, robot_xy, hint: Optional[int] = None, num: int = 10, spacing: float = 0.5,
-                search_back: float = 2.0, search_ahead: float = 8.0) -> Tuple[np.ndarray, int]:
+                search_back: float = 2.0, search_ahead: float = 8.0,
+                arc_lengths: Optional[np.ndarray] = None) -> Tuple[np.ndarray, int]:
     """G from the full path: ``(points float64[num, 2], closest_index)``.
 
     The closest path point to the robot (searched around ``hint``, the previous
     closest_index; None searches everything; the planner uses 0 right after a new plan),
     then each next path point at least ``spacing`` metres along the path from the previous
     one, then the goal repeated. An empty path gives ``(float64[0, 2], 0)``.
+    ``arc_lengths`` (of this path, from :func:`path_arc_lengths`) only saves recomputing them.
     """
     path = np.asarray(path_xy, dtype=np.float64).reshape(-1, 2)
     if len(path) == 0:
         return np.zeros((0, 2)), 0
-    s = _arc_lengths(path)
+    s = _arc_lengths(path) if arc_lengths is None else arc_lengths
     closest = closest_path_index(path, robot_xy, hint, search_back, search_ahead, _s=s)
     picked = [closest]
     last = closest
@@ -578,7 +591,7 @@ def future_pose_labels(poses_odom, t0: float, spec: FeatureSpec = None, pad: boo
     if len(arr) == 0:
         return None
     ts = arr[:, 0]
-    poses = [tuple(p) for p in arr[:, 1:]]
+    poses = arr[:, 1:]
     base = interpolate_pose(ts, poses, float(t0), max_gap)
     if base is None:
         return None

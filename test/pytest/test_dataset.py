@@ -54,8 +54,8 @@ goal: [11.5, 9.0]
 """
 
 
-def wait_connected(stack, node, topics, timeout=15.0):
-    """Until ``node`` has an outbound connection (to the recorder) on each of ``topics``."""
+def wait_connected(stack, node, topics, direction="o", timeout=15.0):
+    """Until ``node`` has a connection on each of ``topics``: outbound ("o", to the recorder) or inbound ("i")."""
     import xmlrpc.client
     master = xmlrpc.client.ServerProxy(stack.uri)
     deadline = time.time() + timeout
@@ -64,7 +64,7 @@ def wait_connected(stack, node, topics, timeout=15.0):
             code, _, uri = master.lookupNode("/test", node)
             if code == 1:
                 _, _, info = xmlrpc.client.ServerProxy(uri).getBusInfo("/test")
-                out = {c[4] for c in info if c[2] in ("o", "out")}
+                out = {c[4] for c in info if c[2] in (direction, {"o": "out", "i": "in"}[direction])}
                 if all(t in out for t in topics):
                     return
         except OSError:
@@ -85,14 +85,16 @@ def record(tmp, name, scenario_text, goal, v, w):
         stack.start_master(use_sim_time=True)
         stack.node("map_server", "map_server_node", {"map": os.path.join(REPO, "worlds", "maps", "foyer.yaml")})
         stack.node("global_planner", "global_planner_node")
+        goal_msg = "{header: {frame_id: map}, pose: {position: {x: %s, y: %s}, orientation: {w: 1.0}}}" % goal
         stack.start("goal", ["rostopic", "pub", "--latch", "move_base_simple/goal", "geometry_msgs/PoseStamped",
-                             "{header: {frame_id: map}, pose: {position: {x: %s, y: %s}, orientation: {w: 1.0}}}" % goal])
+                             goal_msg])
         stack.start("rosbag", ["rosbag", "record", "-O", bag, "--lz4", *TOPICS])
         sim = stack.node("sim", "sim_node", {"scenario": scenario, "map_dirs": os.path.join(REPO, "worlds", "maps"),
                                              "on_episode_end": "exit", "min_state_subscribers": 1})
         # the sim ticks once a controller exists: first let the recorder connect to everything
         wait_connected(stack, "/sim", ["/scan", "/odom", "/tf", "/tracked_persons", "/sim/state", "/clock"])
         wait_connected(stack, "/global_planner", ["/global_plan", "/global_plan/sampled", "/global_plan/subgoal"])
+        wait_connected(stack, "/global_planner", ["/map", "/move_base_simple/goal"], direction="i")  # latched: received
         stack.node("controller", "trivial_controller_node", {"v": v, "w": w})
         deadline = time.time() + 30
         while sim.poll() is None and time.time() < deadline:
@@ -199,6 +201,9 @@ def test_shapes_types_and_attributes(curve_h5, bags):
         assert ep["outcome"].asstr()[0] == "timeout" and ep["cmd_alignment"].asstr()[0] == "fifo"
         assert ep["count"][0] == n and ep["first"][0] == 0 and np.all(h["episode"][:] == 0)
         assert len(h["skipped"]["bag"]) == 0
+    h, spec = D.open_dataset(curve_h5)
+    with h:
+        assert spec == SPEC and h["t"].shape[0] == n
         # 2 Hz on the 10 Hz ticks, from the first tick; the last 5 s are dropped (no future, not at the goal)
         t = h["t"][:]
         np.testing.assert_allclose(np.diff(t), 0.5, atol=1e-6)
@@ -287,8 +292,9 @@ def test_cmd_is_the_command_answering_the_tick(curve_h5, bags):
     with rosbag.Bag(bags["curve"]) as bag:
         scans = [msg for _, msg, _ in bag.read_messages(topics=["/scan"])]
     data = D.read_bag(bags["curve"], {k: v[0] for k, v in D.TOPICS.items()}, SPEC)
-    idx, mode = D.align_commands(data)
+    idx, mode, (agree, checked) = D.align_commands(data)
     assert mode == "fifo" and len(idx) == len(scans)
+    assert checked >= 10 and agree == checked  # the odometry follows every paired command
     turning = 0
     for k, scan in enumerate(scans):
         want = expected_trivial_command(scan)
@@ -300,6 +306,26 @@ def test_cmd_is_the_command_answering_the_tick(curve_h5, bags):
     with h5py.File(curve_h5, "r") as h:
         for ti, c in zip(h["t"][:], h["cmd"][:]):
             np.testing.assert_allclose(c, expected_trivial_command(by_stamp[ns(ti)]), atol=1e-6)
+
+
+def test_a_lost_first_command_is_found_from_the_odometry(bags):
+    """One command fewer than scans: the final tick's answer is missing (normal), or the first one
+    (a recorder that filed it before the episode): the odometry's response tells which."""
+    import copy
+    with rosbag.Bag(bags["curve"]) as bag:
+        scans = [msg for _, msg, _ in bag.read_messages(topics=["/scan"])]
+    data = D.read_bag(bags["curve"], {k: v[0] for k, v in D.TOPICS.items()}, SPEC)
+    for lost in (0, -1):
+        d = copy.deepcopy(data)
+        d.cmds.pop(lost)
+        d.cmd_after.pop(lost)
+        idx, mode, (agree, checked) = D.align_commands(d)
+        assert mode == ("fifo (first command lost)" if lost == 0 else "fifo")
+        assert (idx[0] < 0) == (lost == 0) and (idx[-1] < 0) == (lost == -1)
+        for k, scan in enumerate(scans):
+            if idx[k] >= 0:
+                np.testing.assert_allclose(d.cmds[idx[k]], expected_trivial_command(scan), atol=1e-9)
+        assert agree == checked
 
 
 def test_sample_plan_equals_the_cpp_planner_G(bags):
@@ -452,14 +478,14 @@ def test_align_commands_fifo_survives_recorder_reordering():
     # written order: s0 c0 s1 s2 c1 c2 c3 s3 s4 c4 s5 c5 (the recorder lags on one connection or the other)
     data.cmd_after = [1, 3, 3, 3, 5, 6]
     data.cmds = [(k, 0.0) for k in range(6)]
-    idx, mode = D.align_commands(data)
+    idx, mode, _ = D.align_commands(data)
     assert mode == "fifo" and list(idx) == [0, 1, 2, 3, 4, 5]
-    idx, mode = D.align_commands(data, "after")
+    idx, mode, _ = D.align_commands(data, "after")
     assert mode == "after" and list(idx) == [0, 1, 1, 4, 4, 5]  # what "first command after the scan" would say
     # a teleoperated robot: commands at twice the scan rate -> after
     data.cmd_after = [0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6]
     data.cmds = [(k, 0.0) for k in range(12)]
-    idx, mode = D.align_commands(data)
+    idx, mode, _ = D.align_commands(data)
     assert mode == "after" and list(idx) == [1, 3, 5, 7, 9, 11]
 
 
@@ -480,3 +506,147 @@ def test_tf_tree_chain_interpolation_and_hold():
         tf.lookup("map", "odom", 2.6)
     with pytest.raises(LookupError):
         tf.lookup("map", "camera", 1.0)
+
+
+# -- a synthetic "real robot" bag: rotated map->odom, people in the map frame, only the full plan ---
+
+def synthetic_bag(path, episodes=None):
+    """Robot driving +x in odom at 0.3 m/s; map->odom = (2, 1, 90 deg), so in the map it drives +y from
+    (2, 1) along a straight global plan x = 2. Person 5 stands at map (3, 4); person 6 walks. With
+    ``episodes`` (list of (t_start, number)), sim/state splits the bag into episodes."""
+    import genpy
+    from deep_local_nav.msg import SimState, TrackedPerson, TrackedPersons
+    from geometry_msgs.msg import PoseStamped, TransformStamped, Twist
+    from nav_msgs.msg import Odometry, Path
+    from sensor_msgs.msg import LaserScan
+    from tf2_msgs.msg import TFMessage
+
+    def quat(msg, yaw):
+        msg.z, msg.w = math.sin(yaw / 2), math.cos(yaw / 2)
+
+    with rosbag.Bag(path, "w") as bag:
+        plan = Path()
+        plan.header.frame_id = "map"
+        plan.header.stamp = genpy.Time(1, 0)
+        for i in range(141):
+            ps = PoseStamped()
+            ps.pose.position.x, ps.pose.position.y = 2.0, 1.0 + 0.05 * i
+            plan.poses.append(ps)
+        bag.write("/global_plan", plan, genpy.Time(1, 0))
+        for k in range(121):
+            t = genpy.Time.from_sec(1.0 + 0.1 * k)
+            x = 0.3 * 0.1 * k
+            tf = TFMessage()
+            for parent, child, (tx, ty, yaw) in (("map", "odom", (2.0, 1.0, math.pi / 2)),
+                                                 ("odom", "base_link", (x, 0.0, 0.0))):
+                tr = TransformStamped()
+                tr.header.stamp, tr.header.frame_id, tr.child_frame_id = t, parent, child
+                tr.transform.translation.x, tr.transform.translation.y = tx, ty
+                quat(tr.transform.rotation, yaw)
+                tf.transforms.append(tr)
+            bag.write("/tf", tf, t)
+            scan = LaserScan()
+            scan.header.stamp, scan.header.frame_id = t, "laser"
+            scan.angle_min, scan.angle_increment = SPEC.angle_min, SPEC.angle_increment
+            scan.range_min, scan.range_max = 0.05, 25.0
+            scan.ranges = [5.0] * 1080
+            bag.write("/scan", scan, t)
+            od = Odometry()
+            od.header.stamp, od.header.frame_id, od.child_frame_id = t, "odom", "base_link"
+            od.pose.pose.position.x = x
+            quat(od.pose.pose.orientation, 0.0)
+            od.twist.twist.linear.x = 0.3
+            bag.write("/odom", od, t)
+            people = TrackedPersons()
+            people.header.stamp, people.header.frame_id = t, "map"
+            for pid, (px, py) in ((5, (3.0, 4.0)), (6, (1.0, 1.0 + 0.5 * 0.1 * k))):
+                p = TrackedPerson()
+                p.id = pid
+                p.pose.position.x, p.pose.position.y = px, py
+                people.persons.append(p)
+            bag.write("/tracked_persons", people, t)
+            if episodes:
+                st = SimState()
+                st.header.stamp = t
+                st.episode = max(n for t0, n in episodes if t.to_sec() >= t0 - 1e-6)
+                st.scenario = "/x/synthetic.yaml"
+                st.goal.x, st.goal.y = 50.0, 50.0
+                bag.write("/sim/state", st, t)
+            cmd = Twist()
+            cmd.linear.x = 0.3
+            bag.write("/cmd_vel", cmd, t + genpy.Duration(0, 1000))
+    return path
+
+
+def test_synthetic_robot_bag_frames_plan_subgoal_people(tmp_path):
+    bag = synthetic_bag(str(tmp_path / "robot.bag"))
+    out = str(tmp_path / "robot.h5")
+    r = run_cli("--bags", bag, "--out", out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    with h5py.File(out, "r") as h:
+        t = h["t"][:]
+        np.testing.assert_allclose(t, np.arange(1.0, 8.01, 0.5), atol=1e-9)  # 13 s of data, 5 s of labels
+        assert h["episodes"]["outcome"].asstr()[0] == "unknown"
+        assert h["episodes"]["cmd_alignment"].asstr()[0] == "fifo"
+        for i, ti in enumerate(t):
+            d = 0.3 * (ti - 1.0)                          # distance driven
+            np.testing.assert_allclose(h["pose_map"][i], (2.0, 1.0 + d, math.pi / 2), atol=1e-9)
+            # G: along the robot's heading, from the closest path point, each the first path point at least
+            # 0.5 m further (0.05 m cells: 0.5 or, by rounding, 0.55)
+            g = h["plan"][i]
+            np.testing.assert_allclose(g[:, 1], 0.0, atol=1e-5)
+            assert np.all((np.diff(g[:, 0]) > 0.5 - 1e-4) & (np.diff(g[:, 0]) < 0.55 + 1e-4))
+            assert abs(g[0, 0]) <= 0.025 + 1e-6
+            # sub-goal 2 m ahead along the path, straight ahead, relative yaw 0
+            sub = h["subgoal"][i]
+            np.testing.assert_allclose(sub[[0, 2]], 0.0, atol=1e-5)
+            assert 2.0 - 1e-4 < sub[1] - g[0, 0] < 2.05 + 1e-4
+            np.testing.assert_allclose(h["future"][i][:, 0], 0.3 * np.arange(1, 6), atol=1e-5)
+            np.testing.assert_allclose(h["future"][i][:, 1:], [[0.0, 1.0, 0.0]] * 5, atol=1e-6)
+            # person 5 at map (3, 4): ahead by 3 - d, 1 m to the right; static, so its history repeats
+            rows = h["people"][i][h["people_mask"][i] == 1]
+            assert len(rows) == 2
+            static = [row for row in rows if abs(row[1] + 1.0) < 1e-6][0]
+            np.testing.assert_allclose(static, [3.0 - d, -1.0] * 5, atol=1e-5)
+            # person 6 at map (1, 1 + 0.5 (t - 1)): 1 m to the left, walking ahead at 0.5 m/s
+            walker = [row for row in rows if abs(row[1] - 1.0) < 1e-6][0]
+            hist = [max(0.0, (ti - 0.4 * j) - 1.0) for j in range(5)]
+            np.testing.assert_allclose(walker[0::2], [0.5 * s - d for s in hist], atol=1e-5)
+
+
+def test_episodes_in_one_bag_are_split(tmp_path):
+    bag = synthetic_bag(str(tmp_path / "two.bag"), episodes=[(1.0, 1), (7.0, 2)])
+    out = str(tmp_path / "two.h5")
+    r = run_cli("--bags", bag, "--out", out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    with h5py.File(out, "r") as h:
+        ep = h["episodes"]
+        assert list(ep["sim_episode"][:]) == [1, 2] and list(ep["count"][:]) == [2, 3]
+        assert list(ep["outcome"].asstr()[:]) == ["not reached", "not reached"]
+        assert list(ep["scenario"].asstr()[:]) == ["synthetic", "synthetic"]
+        np.testing.assert_allclose(h["t"][:], [1.0, 1.5, 7.0, 7.5, 8.0], atol=1e-9)
+        assert list(h["episode"][:]) == [0, 0, 1, 1, 1]
+        # the people history starts again with the episode: padded with the first position of episode 2
+        walker = [row for row, m in zip(h["people"][2], h["people_mask"][2]) if m and abs(row[1] - 1.0) < 1e-6][0]
+        np.testing.assert_allclose(walker[0::2], [walker[0]] * 5, atol=1e-6)
+
+
+def test_another_scan_geometry_is_resampled_with_one_warning(tmp_path):
+    src_bag = synthetic_bag(str(tmp_path / "syn.bag"))
+    hok = str(tmp_path / "hokuyo_like.bag")
+    with rosbag.Bag(src_bag) as src, rosbag.Bag(hok, "w") as dst:
+        for topic, msg, t in src.read_messages():
+            if topic == "/scan":  # the real Hokuyo's geometry: 512 beams over 180 deg, 5.6 m
+                msg.angle_min, msg.angle_increment, msg.range_max = -1.5707963705062866, 0.006135923322290182, 5.6
+                msg.ranges = [3.0] * 500 + [float("inf")] * 12
+            dst.write(topic, msg, t)
+    out = str(tmp_path / "h.h5")
+    r = run_cli("--bags", hok, "--out", out)
+    assert r.returncode == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if line.strip()]
+    assert len(warnings) == 1 and "512 beams" in warnings[0] and "361 model beams outside" in warnings[0]
+    model = SPEC.beam_angles()
+    with h5py.File(out, "r") as h:
+        ranges = h["ranges"][:].astype(np.float32)
+    assert np.all(ranges[:, np.abs(model) > math.radians(90.5)] == 10.0)
+    assert np.all(ranges[:, np.abs(model) < math.radians(85.0)] == 3.0)
