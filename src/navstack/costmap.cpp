@@ -30,6 +30,8 @@ void CostmapConfig::validate() const {
   if (!(std::isfinite(inflation_radius) && inflation_radius >= lethal_radius))
     throw ConfigError("costmap: inflation_radius must be >= lethal_radius");
   if (!(std::isfinite(cost_scaling) && cost_scaling >= 0.0)) throw ConfigError("costmap: cost_scaling must be >= 0");
+  if (!(std::isfinite(people_clearing_radius) && people_clearing_radius >= 0.0 && people_clearing_radius <= 3.0))
+    throw ConfigError("costmap: people_clearing_radius must be in [0, 3] m");
   social.validate();
 }
 
@@ -47,12 +49,12 @@ LayeredCostmap::LayeredCostmap(const CostmapConfig& config, const planning::Occu
   inv_res_ = 1.0 / res_;
   mox_ = map.origin_x;
   moy_ = map.origin_y;
-  static_obstacle_.resize(map.data.size());
+  cells_.resize(map.data.size());
   for (size_t i = 0; i < map.data.size(); ++i) {
     const int8_t v = map.data[i];
-    static_obstacle_[i] = (v < 0) ? (config_.unknown_is_obstacle ? 1 : 0) : (v >= config_.occupied_threshold ? 1 : 0);
+    const bool obstacle = (v < 0) ? config_.unknown_is_obstacle : (v >= config_.occupied_threshold);
+    cells_[i] = obstacle ? kStaticBit : 0;
   }
-  marks_.assign(static_obstacle_.size(), 0);
   ww_ = static_cast<int>(std::lround(config_.window_width / res_));
   wh_ = static_cast<int>(std::lround(config_.window_height / res_));
   if (ww_ < 4 || wh_ < 4) throw ConfigError("costmap: the window must span at least 4 cells each way");
@@ -65,8 +67,10 @@ LayeredCostmap::LayeredCostmap(const CostmapConfig& config, const planning::Occu
   edt_f_.resize(static_cast<size_t>(m));
   edt_z_.resize(static_cast<size_t>(m) + 1);
   edt_v_.resize(static_cast<size_t>(m));
+  edt_obs_.resize(static_cast<size_t>(m));
   edt_col_.resize(static_cast<size_t>(m));
   hits_.reserve(2048);
+  cap_cells_ = static_cast<int>(std::ceil(std::max(config_.inflation_radius, 1.0) * inv_res_)) + 2;
   // Inflation by squared distance in cells (the transform's distances are exact integers^2).
   const double r_cells = config_.inflation_radius * inv_res_;
   const size_t lut_n = static_cast<size_t>(std::floor(r_cells * r_cells)) + 1;
@@ -88,20 +92,53 @@ LayeredCostmap::LayeredCostmap(const CostmapConfig& config, const planning::Occu
   computeWindow();
 }
 
-void LayeredCostmap::reset() { std::fill(marks_.begin(), marks_.end(), 0); }
+void LayeredCostmap::reset() {
+  for (uint8_t& c : cells_) c &= static_cast<uint8_t>(~kMarkBit);
+  people_.clear();
+  prev_people_.clear();
+  social_dirty_ = true;
+  computeWindow();
+}
 
 void LayeredCostmap::update(const Pose2& robot, const Pose2& laser, const LaserScan& scan,
                             const std::vector<Person>& people) {
   if (!std::isfinite(robot.x) || !std::isfinite(robot.y) || !std::isfinite(robot.yaw))
     throw InputError("costmap: the robot pose must be finite");
-  raytrace(laser, scan);
+  prev_people_.swap(people_);
+  people_.clear();
+  for (const Person& p : people)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.vx) && std::isfinite(p.vy)) people_.push_back(p);
+  hits_.clear();
+  raytrace(laser, scan);  // clears along the rays, collects the hits in hits_
+  if (config_.people_clearing_radius > 0.0) clearPeopleTrails();
+  for (const int32_t idx : hits_) cells_[static_cast<size_t>(idx)] |= kMarkBit;
   if (config_.footprint_clearing) clearFootprint(robot);
   wcx_ = floorToInt((robot.x - mox_) * inv_res_) - ww_ / 2;
   wcy_ = floorToInt((robot.y - moy_) * inv_res_) - wh_ / 2;
   wox_ = mox_ + wcx_ * res_;
   woy_ = moy_ + wcy_ * res_;
   computeWindow();
-  rasterizeSocial(people);
+  social_dirty_ = true;
+}
+
+// Marks within people_clearing_radius of where a person was at the last update, and not
+// within it of anyone now, are that person's trail: cleared (this scan's hits re-mark).
+void LayeredCostmap::clearPeopleTrails() {
+  const double r = config_.people_clearing_radius, r2 = r * r;
+  const int reach = static_cast<int>(std::ceil(r * inv_res_));
+  for (const Person& old : prev_people_) {
+    const int cx = floorToInt((old.x - mox_) * inv_res_), cy = floorToInt((old.y - moy_) * inv_res_);
+    for (int y = std::max(0, cy - reach); y <= std::min(mh_ - 1, cy + reach); ++y) {
+      for (int x = std::max(0, cx - reach); x <= std::min(mw_ - 1, cx + reach); ++x) {
+        const double px = mox_ + (x + 0.5) * res_, py = moy_ + (y + 0.5) * res_;
+        if ((px - old.x) * (px - old.x) + (py - old.y) * (py - old.y) > r2) continue;
+        bool near_now = false;
+        for (const Person& now : people_)
+          near_now = near_now || (px - now.x) * (px - now.x) + (py - now.y) * (py - now.y) <= r2;
+        if (!near_now) cells_[static_cast<size_t>(y) * mw_ + x] &= static_cast<uint8_t>(~kMarkBit);
+      }
+    }
+  }
 }
 
 void LayeredCostmap::raytrace(const Pose2& laser, const LaserScan& scan) {
@@ -115,7 +152,6 @@ void LayeredCostmap::raytrace(const Pose2& laser, const LaserScan& scan) {
   const int x0 = static_cast<int>(fx0), y0 = static_cast<int>(fy0);
   const double range_max = scan.range_max > 0.0 ? scan.range_max : std::numeric_limits<double>::infinity();
   const double raytrace = config_.raytrace_range, obstacle = config_.obstacle_range;
-  hits_.clear();
   // Beam directions by rotating incrementally (two trig calls per scan), re-anchored every
   // 64 beams against drift.
   const double dc = std::cos(scan.angle_increment), ds = std::sin(scan.angle_increment);
@@ -134,36 +170,51 @@ void LayeredCostmap::raytrace(const Pose2& laser, const LaserScan& scan) {
     if (std::isnan(r) || r == -std::numeric_limits<double>::infinity()) continue;
     if (!(r > scan.range_min)) continue;
     const bool hit = std::isfinite(r) && r < range_max;
-    const double len = hit ? std::min(r, raytrace) : raytrace;
-    const bool keep_end = hit && r <= raytrace;  // the end cell is the hit cell: not cleared
-    const int x1 = floorToInt(fx0 + len * c * inv_res_), y1 = floorToInt(fy0 + len * s * inv_res_);
-    // Bresenham from (x0, y0) to (x1, y1), stopping where the ray leaves the map.
-    int x = x0, y = y0;
-    const int dx = std::abs(x1 - x0), dy = -std::abs(y1 - y0);
-    const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
-    int err = dx + dy;
-    while (true) {
-      const bool at_end = (x == x1 && y == y1);
-      if (at_end && keep_end) break;
-      marks_[static_cast<size_t>(y) * mw_ + x] = 0;
-      if (at_end) break;
-      const int e2 = 2 * err;
-      if (e2 >= dy) {
-        err += dy;
-        x += sx;
+    double len = (hit ? std::min(r, raytrace) : raytrace) * inv_res_;  // cells
+    bool keep_end = hit && r <= raytrace;  // the end cell is the hit cell: not cleared
+    // clip to the map (so the walk needs no bounds checks)
+    constexpr double kInside = 1e-6;
+    if (c > 0.0) len = std::min(len, (mw_ - kInside - fx0) / c);
+    else if (c < 0.0) len = std::min(len, (fx0 - kInside) / -c);
+    if (s > 0.0) len = std::min(len, (mh_ - kInside - fy0) / s);
+    else if (s < 0.0) len = std::min(len, (fy0 - kInside) / -s);
+    const int x1 = std::clamp(floorToInt(fx0 + len * c), 0, mw_ - 1);
+    const int y1 = std::clamp(floorToInt(fy0 + len * s), 0, mh_ - 1);
+    if (keep_end && (x1 != floorToInt(fx0 + r * inv_res_ * c) || y1 != floorToInt(fy0 + r * inv_res_ * s)))
+      keep_end = false;  // clipped: the hit lies outside the map
+    // Bresenham from (x0, y0) to (x1, y1), one step along the major axis per iteration
+    const int adx = std::abs(x1 - x0), ady = std::abs(y1 - y0);
+    const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? mw_ : -mw_;
+    int idx = y0 * mw_ + x0;
+    uint8_t* cells = cells_.data();
+    constexpr uint8_t keep = static_cast<uint8_t>(~kMarkBit);
+    if (adx >= ady) {
+      int err = adx / 2;
+      for (int n = adx; n > 0; --n) {
+        cells[idx] &= keep;
+        idx += sx;
+        err -= ady;
+        const int wrap = err >> 31;  // -1 when err < 0
+        idx += wrap & sy;
+        err += wrap & adx;
       }
-      if (e2 <= dx) {
-        err += dx;
-        y += sy;
+    } else {
+      int err = ady / 2;
+      for (int n = ady; n > 0; --n) {
+        cells[idx] &= keep;
+        idx += sy;
+        err -= adx;
+        const int wrap = err >> 31;
+        idx += wrap & sx;
+        err += wrap & ady;
       }
-      if (x < 0 || y < 0 || x >= mw_ || y >= mh_) break;
     }
+    if (!keep_end) cells[idx] &= static_cast<uint8_t>(~kMarkBit);
     if (hit && r < obstacle) {
-      const int hx = floorToInt(fx0 + r * c * inv_res_), hy = floorToInt(fy0 + r * s * inv_res_);
+      const int hx = floorToInt(fx0 + r * inv_res_ * c), hy = floorToInt(fy0 + r * inv_res_ * s);
       if (hx >= 0 && hy >= 0 && hx < mw_ && hy < mh_) hits_.push_back(hy * mw_ + hx);
     }
   }
-  for (const int32_t idx : hits_) marks_[static_cast<size_t>(idx)] = 1;
 }
 
 void LayeredCostmap::clearFootprint(const Pose2& robot) {
@@ -178,45 +229,47 @@ void LayeredCostmap::clearFootprint(const Pose2& robot) {
     for (int x = x_lo; x <= x_hi; ++x) {
       const double px = mox_ + (x + 0.5) * res_ - robot.x, py = moy_ + (y + 0.5) * res_ - robot.y;
       const double a = px * c + py * s, b = -px * s + py * c;
-      if (std::abs(a) <= hx && std::abs(b) <= hy) marks_[static_cast<size_t>(y) * mw_ + x] = 0;
+      if (std::abs(a) <= hx && std::abs(b) <= hy) cells_[static_cast<size_t>(y) * mw_ + x] &= static_cast<uint8_t>(~kMarkBit);
     }
   }
 }
 
 void LayeredCostmap::computeWindow() {
-  // Pass 1, along each window row: squared distance to the nearest obstacle in the row.
+  // Pass 1, along each window row: squared distance to the nearest obstacle in the row
+  // (kFar beyond the cap), branch-free sweeps on integers.
   const float far = kFar;
   const uint8_t outside = config_.unknown_is_obstacle ? 1 : 0;
+  const int big = 1 << 20;
+  const int cap = cap_cells_;
+  int* g = edt_v_.data();  // scratch (re-used as the envelope's index array in pass 2)
+  uint8_t* obs = edt_obs_.data();
   for (int j = 0; j < wh_; ++j) {
     const int my = wcy_ + j;
     float* row = &dist2_[static_cast<size_t>(j) * ww_];
-    const bool row_in = my >= 0 && my < mh_;
-    // obstacle flags into row[] as 0 (obstacle) / far
-    for (int i = 0; i < ww_; ++i) {
-      const int mx = wcx_ + i;
-      uint8_t obs = outside;
-      if (row_in && mx >= 0 && mx < mw_) {
-        const size_t mi = static_cast<size_t>(my) * mw_ + mx;
-        obs = static_obstacle_[mi] | marks_[mi];
-      }
-      row[i] = obs ? 0.0f : far;
+    if (my < 0 || my >= mh_) {
+      std::fill(obs, obs + ww_, outside);
+    } else {
+      const uint8_t* src = &cells_[static_cast<size_t>(my) * mw_];
+      const int lo = std::clamp(-wcx_, 0, ww_), hi = std::clamp(mw_ - wcx_, 0, ww_);
+      std::fill(obs, obs + lo, outside);
+      for (int i = lo; i < hi; ++i) obs[i] = src[wcx_ + i] != 0;
+      std::fill(obs + hi, obs + ww_, outside);
     }
-    // forward and backward sweeps (distance in cells, then squared)
-    float last = -1.0f;  // index of the last obstacle, -1 none
+    int d = big;
     for (int i = 0; i < ww_; ++i) {
-      if (row[i] == 0.0f) last = static_cast<float>(i);
-      else if (last >= 0.0f) row[i] = static_cast<float>(i) - last;
+      d = obs[i] ? 0 : d + 1;
+      g[i] = d;
     }
-    last = -1.0f;
+    d = big;
     for (int i = ww_ - 1; i >= 0; --i) {
-      if (row[i] == 0.0f) last = static_cast<float>(i);
-      else if (last >= 0.0f) row[i] = std::min(row[i], last - static_cast<float>(i));
+      d = obs[i] ? 0 : d + 1;
+      const int m = std::min(g[i], d);
+      row[i] = m <= cap ? static_cast<float>(m * m) : far;
     }
-    for (int i = 0; i < ww_; ++i)
-      if (row[i] < far) row[i] = row[i] * row[i];
   }
   // Pass 2, along each column: lower envelope of parabolas (Felzenszwalb & Huttenlocher),
   // built from the finite entries only.
+  const float cap2 = static_cast<float>(cap_cells_) * static_cast<float>(cap_cells_);
   float* f = edt_col_.data();
   float* z = edt_z_.data();
   int* v = edt_v_.data();
@@ -254,7 +307,8 @@ void LayeredCostmap::computeWindow() {
     for (int q = 0; q < wh_; ++q) {
       while (z[k + 1] < static_cast<float>(q)) ++k;
       const float d = static_cast<float>(q - v[k]);
-      dist2_[static_cast<size_t>(q) * ww_ + i] = d * d + f[v[k]];
+      const float d2 = d * d + f[v[k]];
+      dist2_[static_cast<size_t>(q) * ww_ + i] = d2 <= cap2 ? d2 : far;
     }
   }
   const size_t lut_n = inflation_lut_.size();
@@ -265,20 +319,20 @@ void LayeredCostmap::computeWindow() {
   }
 }
 
-void LayeredCostmap::rasterizeSocial(const std::vector<Person>& people) {
+void LayeredCostmap::rasterizeSocial() const {
+  social_dirty_ = false;
   std::fill(social_.begin(), social_.end(), 0);
   if (!config_.rasterize_social) return;
-  for (const Person& person : people) {
-    if (!std::isfinite(person.x) || !std::isfinite(person.y) || !std::isfinite(person.vx) ||
-        !std::isfinite(person.vy))
-      continue;
+  for (const Person& person : people_) {
     const ProxemicModel::Prepared p = proxemic_.prepare(person);
-    const int i_lo = std::max(0, floorToInt((p.x - p.radius - wox_) * inv_res_));
-    const int i_hi = std::min(ww_ - 1, floorToInt((p.x + p.radius - wox_) * inv_res_));
     const int j_lo = std::max(0, floorToInt((p.y - p.radius - woy_) * inv_res_));
     const int j_hi = std::min(wh_ - 1, floorToInt((p.y + p.radius - woy_) * inv_res_));
     for (int j = j_lo; j <= j_hi; ++j) {
       const double y = woy_ + (j + 0.5) * res_;
+      double x_lo, x_hi;
+      if (!proxemic_.rowSpan(p, y, &x_lo, &x_hi)) continue;
+      const int i_lo = std::max(0, floorToInt((x_lo - wox_) * inv_res_ - 0.5));
+      const int i_hi = std::min(ww_ - 1, floorToInt((x_hi - wox_) * inv_res_ + 0.5));
       uint8_t* row = &social_[static_cast<size_t>(j) * ww_];
       for (int i = i_lo; i <= i_hi; ++i) {
         const double c = proxemic_.eval(p, wox_ + (i + 0.5) * res_, y);
@@ -293,6 +347,7 @@ void LayeredCostmap::rasterizeSocial(const std::vector<Person>& people) {
 uint8_t LayeredCostmap::cost(double x, double y) const {
   const int idx = windowIndex(x, y);
   if (idx < 0) return kNoInformation;
+  if (social_dirty_) rasterizeSocial();
   return std::max(inflation_[static_cast<size_t>(idx)], social_[static_cast<size_t>(idx)]);
 }
 
@@ -303,13 +358,17 @@ uint8_t LayeredCostmap::inflationCost(double x, double y) const {
 
 uint8_t LayeredCostmap::socialCostAt(double x, double y) const {
   const int idx = windowIndex(x, y);
-  return idx < 0 ? 0 : social_[static_cast<size_t>(idx)];
+  if (idx < 0) return 0;
+  if (social_dirty_) rasterizeSocial();
+  return social_[static_cast<size_t>(idx)];
 }
 
 double LayeredCostmap::obstacleDistance(double x, double y) const {
   const int idx = windowIndex(x, y);
   if (idx < 0) return 0.0;
-  return std::sqrt(static_cast<double>(dist2_[static_cast<size_t>(idx)])) * res_;
+  const float d2 = dist2_[static_cast<size_t>(idx)];
+  if (d2 >= kFar) return std::numeric_limits<double>::infinity();
+  return std::sqrt(static_cast<double>(d2)) * res_;
 }
 
 double LayeredCostmap::socialCost(double x, double y, const std::vector<Person>& people) const {
@@ -319,7 +378,7 @@ double LayeredCostmap::socialCost(double x, double y, const std::vector<Person>&
 bool LayeredCostmap::isMarked(double x, double y) const {
   const double fx = (x - mox_) * inv_res_, fy = (y - moy_) * inv_res_;
   if (!(fx >= 0.0 && fy >= 0.0 && fx < mw_ && fy < mh_)) return false;
-  return marks_[static_cast<size_t>(fy) * mw_ + static_cast<size_t>(fx)] != 0;
+  return (cells_[static_cast<size_t>(fy) * mw_ + static_cast<size_t>(fx)] & kMarkBit) != 0;
 }
 
 bool LayeredCostmap::circleInCollision(double x, double y, double radius) const {
@@ -374,6 +433,7 @@ bool LayeredCostmap::rectCollides(double cx, double cy, double c, double s, doub
 }
 
 planning::OccupancyGrid LayeredCostmap::windowAsOccupancy(Layer layer) const {
+  if (social_dirty_) rasterizeSocial();
   planning::OccupancyGrid g;
   g.width = ww_;
   g.height = wh_;
@@ -396,6 +456,31 @@ planning::OccupancyGrid LayeredCostmap::windowAsOccupancy(Layer layer) const {
     else o = static_cast<int8_t>(1 + (97 * (c - 1)) / 251);
     g.data[i] = o;
   }
+  return g;
+}
+
+}  // namespace dln::navstack
+
+namespace dln::navstack {
+
+planning::OccupancyGrid LayeredCostmap::mapWithObstacles(bool window_marks_only) const {
+  planning::OccupancyGrid g;
+  g.width = mw_;
+  g.height = mh_;
+  g.resolution = res_;
+  g.origin_x = mox_;
+  g.origin_y = moy_;
+  g.data.resize(cells_.size());
+  if (!window_marks_only) {
+    for (size_t i = 0; i < cells_.size(); ++i) g.data[i] = cells_[i] ? 100 : 0;
+    return g;
+  }
+  for (size_t i = 0; i < cells_.size(); ++i) g.data[i] = (cells_[i] & kStaticBit) ? 100 : 0;
+  for (int y = std::max(0, wcy_); y < std::min(mh_, wcy_ + wh_); ++y)
+    for (int x = std::max(0, wcx_); x < std::min(mw_, wcx_ + ww_); ++x) {
+      const size_t i = static_cast<size_t>(y) * mw_ + x;
+      if (cells_[i] & kMarkBit) g.data[i] = 100;
+    }
   return g;
 }
 

@@ -1,5 +1,7 @@
 #include "dln/navstack/dwa.hpp"
 
+#include "dln/planning/global_path.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,6 +13,8 @@ namespace {
 
 constexpr uint32_t kUnreached = std::numeric_limits<uint32_t>::max();
 constexpr uint32_t kOrtho = 5, kDiag = 7;  // wavefront step weights (cells * 5)
+constexpr double kMaxExtra = 5.0;          // cap of a cell's extra weight factor: 7 * 6 = 42 < kBuckets
+constexpr uint32_t kBlockedFactor = 6;     // cells near obstacles: 5 * 6 = 30 per step
 
 bool positiveFinite(double v) { return std::isfinite(v) && v > 0.0; }
 bool nonNegativeFinite(double v) { return std::isfinite(v) && v >= 0.0; }
@@ -42,6 +46,9 @@ void DwaConfig::validate() const {
   if (!positiveFinite(lookahead) || !nonNegativeFinite(forward_point_distance) || !positiveFinite(goal_tolerance))
     throw ConfigError("dwa: lookahead and goal_tolerance must be > 0, forward_point_distance >= 0");
   if (grid_downsample < 1 || grid_downsample > 16) throw ConfigError("dwa: grid_downsample must be in 1..16");
+  if (!nonNegativeFinite(goal_field_social_factor) || !nonNegativeFinite(goal_field_obstacle_factor) ||
+      !nonNegativeFinite(goal_field_max_person_speed))
+    throw ConfigError("dwa: goal_field_social_factor, goal_field_obstacle_factor, goal_field_max_person_speed must be >= 0");
   if (!nonNegativeFinite(grid_block_radius) || !nonNegativeFinite(unreachable_penalty))
     throw ConfigError("dwa: grid_block_radius and unreachable_penalty must be >= 0");
   if (!nonNegativeFinite(person_radius) || !nonNegativeFinite(person_margin))
@@ -49,6 +56,12 @@ void DwaConfig::validate() const {
   if (!nonNegativeFinite(brake_speed) || !positiveFinite(recovery_w) || !positiveFinite(recovery_rotate_angle) ||
       !positiveFinite(backup_speed) || !positiveFinite(backup_distance))
     throw ConfigError("dwa: brake_speed >= 0; recovery_w, recovery_rotate_angle, backup_speed, backup_distance > 0");
+  if (!nonNegativeFinite(stuck_timeout) || !nonNegativeFinite(stuck_distance) || !nonNegativeFinite(stuck_angle))
+    throw ConfigError("dwa: stuck_timeout, stuck_distance and stuck_angle must be >= 0");
+  if (!nonNegativeFinite(twirling_weight) || !positiveFinite(max_rollout_rotation))
+    throw ConfigError("dwa: twirling_weight must be >= 0, max_rollout_rotation > 0");
+  if (!nonNegativeFinite(replan_interval) || !positiveFinite(replan_robot_radius))
+    throw ConfigError("dwa: replan_interval must be >= 0, replan_robot_radius > 0");
   if (!nonNegativeFinite(path_search_back) || !nonNegativeFinite(path_search_ahead))
     throw ConfigError("dwa: path_search_back and path_search_ahead must be >= 0");
 }
@@ -62,19 +75,31 @@ DwaConfig DwaConfig::expert() {
 
 DwaPlanner::DwaPlanner(const DwaConfig& config) : config_(config) {
   config_.validate();
-  for (auto& b : buckets_) b.reserve(1024);
+  for (auto& b : buckets_) b.reserve(256);
 }
 
 void DwaPlanner::reset() {
+  input_.clear();
   path_.clear();
   arc_.clear();
   hint_ = SIZE_MAX;
+  calls_ = 0;
+  last_replan_ = -1000000;
+  anchor_set_ = false;
+  anchor_ticks_ = 0;
+  running_ = Command::Mode::Normal;
+  running_left_ = 0;
 }
 
 void DwaPlanner::updatePath(const std::vector<planning::Point>& path) {
-  bool same = path.size() == path_.size();
-  for (size_t i = 0; same && i < path.size(); ++i) same = path[i].x == path_[i].x && path[i].y == path_[i].y;
+  bool same = path.size() == input_.size();
+  for (size_t i = 0; same && i < path.size(); ++i) same = path[i].x == input_[i].x && path[i].y == input_[i].y;
   if (same) return;
+  input_ = path;
+  setActivePath(path);
+}
+
+void DwaPlanner::setActivePath(const std::vector<planning::Point>& path) {
   path_ = path;
   arc_.resize(path_.size());
   if (!arc_.empty()) arc_[0] = 0.0;
@@ -105,79 +130,164 @@ size_t DwaPlanner::closestIndex(const planning::Point& robot) {
   return best;
 }
 
-void DwaPlanner::wavefront(std::vector<uint32_t>& field) {
-  // Dial's algorithm: integer weights 5 and 7 < 8 buckets, so a bucket never receives while
-  // it is being drained.
+void DwaPlanner::wavefront(std::vector<uint32_t>& field, bool weighted) {
+  // Dial's algorithm: integer weights < kBuckets, so a bucket never receives while it is
+  // being drained. blocked_: 0 free, 1 near an obstacle, 2 the grid's border (never
+  // entered, so neighbours need no bounds checks). Free cells spread to free cells (weighted:
+  // entering cell n costs w_ortho_[n] / w_diag_[n] instead of 5 / 7; no corner cutting);
+  // cells near obstacles are entered at kBlockedFactor times the cost and spread only among
+  // themselves, so the wave never passes a gap that is too narrow but a robot already close
+  // to an obstacle still sees which way is better. Stops once every target cell (around the
+  // robot, where rollouts are scored) is settled; cells near obstacles next to them have
+  // been relaxed by then (deeper ones may stay unreached).
   size_t pending = 0;
   for (const auto& b : buckets_) pending += b.size();
+  int remaining = targets_;
+  const int gw = gw_;
+  const uint8_t* blocked = blocked_.data();
+  const uint8_t* target = target_.data();
+  const uint8_t* wo = w_ortho_.data();
+  const uint8_t* wd = w_diag_.data();
+  uint32_t* f = field.data();
   uint32_t cur = 0;
-  while (pending > 0) {
-    auto& bucket = buckets_[cur & 7u];
+  auto relax = [&](int32_t n, uint32_t w) {
+    const uint32_t nd = cur + w;
+    if (nd < f[n]) {
+      f[n] = nd;
+      buckets_[nd & (kBuckets - 1)].push_back(n);
+      ++pending;
+    }
+  };
+  constexpr uint32_t kSoftOrtho = kOrtho * kBlockedFactor;
+  const int32_t ortho[4] = {-1, 1, -gw, gw};
+  while (pending > 0 && remaining > 0) {
+    auto& bucket = buckets_[cur & (kBuckets - 1)];
     for (size_t bi = 0; bi < bucket.size(); ++bi) {
       const int32_t idx = bucket[bi];
-      if (field[static_cast<size_t>(idx)] != cur) continue;
-      const int x = idx % gw_, y = idx / gw_;
-      const bool l = x > 0, r = x + 1 < gw_, d = y > 0, u = y + 1 < gh_;
-      const bool fl = l && !blocked_[static_cast<size_t>(idx - 1)];
-      const bool fr = r && !blocked_[static_cast<size_t>(idx + 1)];
-      const bool fd = d && !blocked_[static_cast<size_t>(idx - gw_)];
-      const bool fu = u && !blocked_[static_cast<size_t>(idx + gw_)];
-      auto relax = [&](int32_t n, uint32_t w) {
-        const uint32_t nd = cur + w;
-        if (nd < field[static_cast<size_t>(n)]) {
-          field[static_cast<size_t>(n)] = nd;
-          buckets_[nd & 7u].push_back(n);
-          ++pending;
-        }
+      if (f[idx] != cur) continue;
+      remaining -= target[idx];
+      if (blocked[idx]) {  // near an obstacle: only into cells near obstacles
+        for (const int32_t o : ortho)
+          if (blocked[idx + o] == 1) relax(idx + o, kSoftOrtho);
+        continue;
+      }
+      const uint8_t bl = blocked[idx - 1], br = blocked[idx + 1], bd = blocked[idx - gw], bu = blocked[idx + gw];
+      auto step = [&](int32_t n, uint8_t b, bool diagonal) {
+        if (b == 0) relax(n, weighted ? (diagonal ? wd[n] : wo[n]) : (diagonal ? kDiag : kOrtho));
+        else if (b == 1 && !diagonal) relax(n, kSoftOrtho);
       };
-      if (fl) relax(idx - 1, kOrtho);
-      if (fr) relax(idx + 1, kOrtho);
-      if (fd) relax(idx - gw_, kOrtho);
-      if (fu) relax(idx + gw_, kOrtho);
+      step(idx - 1, bl, false);
+      step(idx + 1, br, false);
+      step(idx - gw, bd, false);
+      step(idx + gw, bu, false);
       // diagonals only between two free orthogonal neighbours (no corner cutting)
-      if (fl && fd && !blocked_[static_cast<size_t>(idx - gw_ - 1)]) relax(idx - gw_ - 1, kDiag);
-      if (fr && fd && !blocked_[static_cast<size_t>(idx - gw_ + 1)]) relax(idx - gw_ + 1, kDiag);
-      if (fl && fu && !blocked_[static_cast<size_t>(idx + gw_ - 1)]) relax(idx + gw_ - 1, kDiag);
-      if (fr && fu && !blocked_[static_cast<size_t>(idx + gw_ + 1)]) relax(idx + gw_ + 1, kDiag);
+      if (!bl && !bd) step(idx - gw - 1, blocked[idx - gw - 1], true);
+      if (!br && !bd) step(idx - gw + 1, blocked[idx - gw + 1], true);
+      if (!bl && !bu) step(idx + gw - 1, blocked[idx + gw - 1], true);
+      if (!br && !bu) step(idx + gw + 1, blocked[idx + gw + 1], true);
     }
     pending -= bucket.size();
     bucket.clear();
     ++cur;
   }
+  for (auto& b : buckets_) b.clear();
+  last_targets_reached_ = targets_ - remaining;
 }
 
-void DwaPlanner::buildFields(const LayeredCostmap& cm, size_t closest, size_t goal_index) {
+void DwaPlanner::buildFields(const LayeredCostmap& cm, const Pose2& robot, double reach, size_t closest,
+                             size_t goal_index) {
   const int ds = config_.grid_downsample;
-  gw_ = std::max(1, cm.windowWidth() / ds);
-  gh_ = std::max(1, cm.windowHeight() / ds);
+  const int iw = std::max(1, cm.windowWidth() / ds), ih = std::max(1, cm.windowHeight() / ds);
+  gw_ = iw + 2;  // + a blocked border
+  gh_ = ih + 2;
   gres_ = cm.resolution() * ds;
-  gox_ = cm.windowOriginX();
-  goy_ = cm.windowOriginY();
+  gox_ = cm.windowOriginX() - gres_;
+  goy_ = cm.windowOriginY() - gres_;
   const size_t n = static_cast<size_t>(gw_) * gh_;
-  blocked_.resize(n);
+  blocked_.assign(n, 2);
+  target_.assign(n, 0);
   path_field_.resize(n);
   goal_field_.resize(n);
+  extra_.assign(n, 0.0f);
+  w_ortho_.resize(n);
+  w_diag_.resize(n);
   const double rb = config_.grid_block_radius / cm.resolution();
   const float block2 = static_cast<float>(rb * rb);
-  const int fw = cm.windowWidth(), fh = cm.windowHeight();
-  for (int j = 0; j < gh_; ++j) {
-    for (int i = 0; i < gw_; ++i) {
+  const int fw = cm.windowWidth();
+  const float k_obstacle = static_cast<float>(config_.goal_field_obstacle_factor / 252.0);
+  for (int j = 0; j < ih; ++j) {
+    for (int i = 0; i < iw; ++i) {
       float m = LayeredCostmap::kFar;
-      for (int b = 0; b < ds; ++b) {
-        const int fy = j * ds + b;
-        if (fy >= fh) break;
+      int m_idx = j * ds * fw + i * ds;
+      for (int b = 0; b < ds; ++b)
         for (int a = 0; a < ds; ++a) {
-          const int fx = i * ds + a;
-          if (fx >= fw) break;
-          m = std::min(m, cm.distance2Cells(fy * fw + fx));
+          const int fi = (j * ds + b) * fw + i * ds + a;
+          const float d2 = cm.distance2Cells(fi);
+          if (d2 < m) {
+            m = d2;
+            m_idx = fi;
+          }
+        }
+      const size_t c = static_cast<size_t>(j + 1) * gw_ + i + 1;
+      blocked_[c] = m < block2 ? 1 : 0;
+      if (k_obstacle > 0.0f) extra_[c] = k_obstacle * cm.inflationAt(m_idx);
+    }
+  }
+  goal_weighted_ = config_.goal_field_obstacle_factor > 0.0;
+  // the goal field's social weights: the people of the costmap's snapshot, analytic
+  if (config_.goal_field_social_factor > 0.0) {
+    const ProxemicModel& model = cm.proxemic();
+    const double k_social = config_.goal_field_social_factor / model.config().amplitude;
+    const double max_speed2 = config_.goal_field_max_person_speed * config_.goal_field_max_person_speed;
+    for (const Person& person : cm.people()) {
+      if (person.vx * person.vx + person.vy * person.vy > max_speed2) continue;  // walking: left to the rollouts
+      const ProxemicModel::Prepared p = model.prepare(person);
+      const int j_lo = std::max(1, static_cast<int>(std::floor((p.y - p.radius - goy_) / gres_)));
+      const int j_hi = std::min(gh_ - 2, static_cast<int>(std::floor((p.y + p.radius - goy_) / gres_)));
+      for (int j = j_lo; j <= j_hi; ++j) {
+        const double y = goy_ + (j + 0.5) * gres_;
+        double x_lo, x_hi;
+        if (!model.rowSpan(p, y, &x_lo, &x_hi)) continue;
+        const int i_lo = std::max(1, static_cast<int>(std::floor((x_lo - gox_) / gres_ - 0.5)));
+        const int i_hi = std::min(gw_ - 2, static_cast<int>(std::floor((x_hi - gox_) / gres_ + 0.5)));
+        for (int i = i_lo; i <= i_hi; ++i) {
+          const double sc = model.eval(p, gox_ + (i + 0.5) * gres_, y);
+          if (sc > 0.0) {
+            extra_[static_cast<size_t>(j) * gw_ + i] += static_cast<float>(k_social * sc);
+            goal_weighted_ = true;
+          }
         }
       }
-      blocked_[static_cast<size_t>(j) * gw_ + i] = m < block2 ? 1 : 0;
     }
+  }
+  if (goal_weighted_) {
+    for (size_t c = 0; c < n; ++c) {
+      const float m = 1.0f + std::min(static_cast<float>(kMaxExtra), extra_[c]);
+      w_ortho_[c] = static_cast<uint8_t>(kOrtho * m + 0.5f);
+      w_diag_[c] = static_cast<uint8_t>(kDiag * m + 0.5f);
+    }
+  }
+  // targets: the square around the robot that endpoints, forward points and their
+  // interpolation corners can reach
+  targets_ = 0;
+  {
+    const double h = reach + 2.0 * gres_;
+    const int i_lo = std::max(1, static_cast<int>(std::floor((robot.x - h - gox_) / gres_)));
+    const int i_hi = std::min(gw_ - 2, static_cast<int>(std::floor((robot.x + h - gox_) / gres_)));
+    const int j_lo = std::max(1, static_cast<int>(std::floor((robot.y - h - goy_) / gres_)));
+    const int j_hi = std::min(gh_ - 2, static_cast<int>(std::floor((robot.y + h - goy_) / gres_)));
+    for (int j = j_lo; j <= j_hi; ++j)
+      for (int i = i_lo; i <= i_hi; ++i) {
+        const size_t c = static_cast<size_t>(j) * gw_ + i;
+        if (!blocked_[c]) {
+          target_[c] = 1;
+          ++targets_;
+        }
+      }
   }
   auto cellOf = [&](const planning::Point& p) -> int {
     const double fx = (p.x - gox_) / gres_, fy = (p.y - goy_) / gres_;
-    if (!(fx >= 0.0 && fy >= 0.0 && fx < gw_ && fy < gh_)) return -1;
+    if (!(fx >= 1.0 && fy >= 1.0 && fx < gw_ - 1 && fy < gh_ - 1)) return -1;
     return static_cast<int>(fy) * gw_ + static_cast<int>(fx);
   };
   // path field: seeds on the path between the closest point and the local goal
@@ -191,12 +301,13 @@ void DwaPlanner::buildFields(const LayeredCostmap& cm, size_t closest, size_t go
     buckets_[0].push_back(c);
     path_field_ok_ = true;
   }
-  if (path_field_ok_) wavefront(path_field_);
+  if (path_field_ok_) wavefront(path_field_, false);
   // goal field: the local goal, or the next free path point after it (at most 2 m further),
   // or the last free one before it
   std::fill(goal_field_.begin(), goal_field_.end(), kUnreached);
   for (auto& b : buckets_) b.clear();
   goal_field_ok_ = false;
+  goal_targets_reached_ = 0;
   goal_seed_ = path_[goal_index];
   int seed = -1;
   for (size_t j = goal_index; j < path_.size() && arc_[j] - arc_[goal_index] <= 2.0; ++j) {
@@ -218,7 +329,8 @@ void DwaPlanner::buildFields(const LayeredCostmap& cm, size_t closest, size_t go
     goal_field_[static_cast<size_t>(seed)] = 0;
     buckets_[0].push_back(seed);
     goal_field_ok_ = true;
-    wavefront(goal_field_);
+    wavefront(goal_field_, goal_weighted_);
+    goal_targets_reached_ = last_targets_reached_;
   }
 }
 
@@ -264,8 +376,34 @@ bool DwaPlanner::poseCollides(const LayeredCostmap& cm, double x, double y, doub
                                  0.5 * config_.footprint.width + config_.footprint.padding);
 }
 
+bool DwaPlanner::rotationFree(const LayeredCostmap& cm, const Pose2& robot, double dir, double angle,
+                              std::vector<Pose2>* poses) const {
+  const int steps = std::max(1, static_cast<int>(std::ceil(angle / 0.1)));
+  if (poses) poses->assign(1, robot);
+  for (int k = 1; k <= steps; ++k) {
+    const double yaw = robot.yaw + dir * angle * k / steps;
+    if (poseCollides(cm, robot.x, robot.y, std::cos(yaw), std::sin(yaw))) return false;
+    if (poses) poses->push_back({robot.x, robot.y, wrapAngle(yaw)});
+  }
+  return true;
+}
+
+bool DwaPlanner::backupFree(const LayeredCostmap& cm, const Pose2& robot, double distance,
+                            std::vector<Pose2>* poses) const {
+  const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
+  const int steps = std::max(1, static_cast<int>(std::ceil(distance / 0.05)));
+  if (poses) poses->assign(1, robot);
+  for (int k = 1; k <= steps; ++k) {
+    const double d = distance * k / steps;
+    const double x = robot.x - c * d, y = robot.y - s * d;
+    if (poseCollides(cm, x, y, c, s)) return false;
+    if (poses) poses->push_back({x, y, robot.yaw});
+  }
+  return true;
+}
+
 Command DwaPlanner::recover(const Pose2& robot, double v, const planning::Point& lg, const LayeredCostmap& cm,
-                            Command cmd) const {
+                            Command cmd, bool persist) {
   cmd.recovery = true;
   cmd.v = 0.0;
   cmd.w = 0.0;
@@ -276,40 +414,67 @@ Command DwaPlanner::recover(const Pose2& robot, double v, const planning::Point&
   }
   const double err = wrapAngle(std::atan2(lg.y - robot.y, lg.x - robot.x) - robot.yaw);
   const double first = err >= 0.0 ? 1.0 : -1.0;
-  const int steps = std::max(1, static_cast<int>(std::ceil(config_.recovery_rotate_angle / 0.1)));
-  for (const double dir : {first, -first}) {
-    bool ok = true;
-    std::vector<Pose2> poses(1, robot);
-    for (int k = 1; k <= steps && ok; ++k) {
-      const double yaw = robot.yaw + dir * config_.recovery_rotate_angle * k / steps;
-      ok = !poseCollides(cm, robot.x, robot.y, std::cos(yaw), std::sin(yaw));
-      poses.push_back({robot.x, robot.y, yaw});
+  const double w = std::min(config_.recovery_w, config_.max_w);
+  auto backUp = [&]() {
+    cmd.mode = Command::Mode::BackUp;
+    cmd.v = -std::min(config_.backup_speed, config_.max_v);
+    if (persist) {
+      running_ = Command::Mode::BackUp;
+      running_left_ = static_cast<int>(std::ceil(config_.backup_distance / -cmd.v / config_.control_period)) - 1;
     }
-    if (ok) {
+    return cmd;
+  };
+  // the local goal behind: backing up goes toward it
+  if (std::abs(err) > 2.0 && backupFree(cm, robot, config_.backup_distance, &cmd.trajectory)) return backUp();
+  for (const double dir : {first, -first}) {
+    if (rotationFree(cm, robot, dir, config_.recovery_rotate_angle, &cmd.trajectory)) {
       cmd.mode = Command::Mode::Rotate;
-      cmd.w = dir * std::min(config_.recovery_w, config_.max_w);
-      cmd.trajectory = std::move(poses);
+      cmd.w = dir * w;
+      if (persist) {
+        running_ = Command::Mode::Rotate;
+        running_dir_ = dir;
+        running_left_ = static_cast<int>(std::ceil(config_.recovery_rotate_angle / w / config_.control_period)) - 1;
+      }
       return cmd;
     }
   }
-  const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
-  const int bsteps = std::max(1, static_cast<int>(std::ceil(config_.backup_distance / 0.05)));
-  bool ok = true;
-  std::vector<Pose2> poses(1, robot);
-  for (int k = 1; k <= bsteps && ok; ++k) {
-    const double d = config_.backup_distance * k / bsteps;
-    const double x = robot.x - c * d, y = robot.y - s * d;
-    ok = !poseCollides(cm, x, y, c, s);
-    poses.push_back({x, y, robot.yaw});
-  }
-  if (ok) {
-    cmd.mode = Command::Mode::BackUp;
-    cmd.v = -std::min(config_.backup_speed, config_.max_v);
-    cmd.trajectory = std::move(poses);
-    return cmd;
-  }
+  if (backupFree(cm, robot, config_.backup_distance, &cmd.trajectory)) return backUp();
+  cmd.trajectory.assign(1, robot);
   cmd.mode = Command::Mode::Stop;
   return cmd;
+}
+
+int DwaPlanner::rolloutSteps(double w, int steps, double dt) const {
+  const double turn = std::abs(w) * dt;
+  if (turn * steps <= config_.max_rollout_rotation) return steps;
+  return std::max(1, static_cast<int>(config_.max_rollout_rotation / turn));
+}
+
+bool DwaPlanner::replanAllowed() const {
+  return config_.replan && (calls_ - last_replan_) * config_.control_period >= config_.replan_interval;
+}
+
+bool DwaPlanner::replan(const Pose2& robot, const LayeredCostmap& cm) {
+  last_replan_ = calls_;
+  planning::CostGridConfig grid_config;
+  grid_config.robot_radius = config_.replan_robot_radius;
+  grid_config.unknown_is_obstacle = true;
+  // all marks first; then only the marks within the window (far ones may be stale: out of
+  // the lidar's sight nothing clears them)
+  for (const bool window_only : {false, true}) {
+    try {
+      const planning::CostGrid grid(cm.mapWithObstacles(window_only), grid_config);
+      planning::GlobalPath plan = planning::planGlobalPath(grid, {robot.x, robot.y}, input_.back(),
+                                                           planning::GlobalPlannerConfig{}, dijkstra_);
+      if (plan.points.size() < 2) return false;
+      setActivePath(plan.points);
+      ++replans_;
+      return true;
+    } catch (const planning::PlanningError&) {
+      // no way around what is known: try with less, else keep the current path
+    }
+  }
+  return false;
 }
 
 Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::vector<planning::Point>& global_path,
@@ -325,26 +490,67 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
     return cmd;
   }
   updatePath(global_path);
+  ++calls_;
   const planning::Point rp{robot.x, robot.y};
   const planning::Point goal = path_.back();
   const double goal_dist = std::hypot(goal.x - robot.x, goal.y - robot.y);
-  const size_t closest = closestIndex(rp);
-  cmd.closest_index = closest;
-  size_t goal_index = path_.size() - 1;
-  for (size_t j = closest; j < path_.size(); ++j)
-    if (arc_[j] - arc_[closest] >= config_.lookahead) {
-      goal_index = j;
-      break;
-    }
-  cmd.local_goal = path_[goal_index];
+  size_t closest = 0, goal_index = 0;
+  auto localGoal = [&]() {
+    closest = closestIndex(rp);
+    goal_index = path_.size() - 1;
+    for (size_t j = closest; j < path_.size(); ++j)
+      if (arc_[j] - arc_[closest] >= config_.lookahead) {
+        goal_index = j;
+        break;
+      }
+    cmd.closest_index = closest;
+    cmd.local_goal = path_[goal_index];
+  };
+  localGoal();
   if (goal_dist <= config_.goal_tolerance) {
     cmd.goal_reached = true;
     cmd.mode = Command::Mode::GoalReached;
     cmd.trajectory.assign(1, robot);
     return cmd;
   }
-  buildFields(cm, closest, goal_index);
-
+  // a running recovery goes on while its motion stays collision-free
+  if (running_left_ > 0) {
+    --running_left_;
+    cmd.recovery = true;
+    if (running_ == Command::Mode::Rotate &&
+        rotationFree(cm, robot, running_dir_, std::min(0.3, config_.recovery_rotate_angle), &cmd.trajectory)) {
+      cmd.mode = Command::Mode::Rotate;
+      cmd.w = running_dir_ * std::min(config_.recovery_w, config_.max_w);
+      return cmd;
+    }
+    if (running_ == Command::Mode::BackUp &&
+        backupFree(cm, robot, std::min(0.1, config_.backup_distance), &cmd.trajectory)) {
+      cmd.mode = Command::Mode::BackUp;
+      cmd.v = -std::min(config_.backup_speed, config_.max_v);
+      return cmd;
+    }
+    running_left_ = 0;
+    cmd.recovery = false;
+  }
+  running_ = Command::Mode::Normal;
+  // progress watch
+  if (!anchor_set_ || std::hypot(robot.x - anchor_.x, robot.y - anchor_.y) > config_.stuck_distance ||
+      std::abs(wrapAngle(robot.yaw - anchor_.yaw)) > config_.stuck_angle) {
+    anchor_ = robot;
+    anchor_set_ = true;
+    anchor_ticks_ = 0;
+  } else {
+    ++anchor_ticks_;
+  }
+  if (config_.stuck_timeout > 0.0 && anchor_ticks_ * config_.control_period >= config_.stuck_timeout) {
+    anchor_set_ = false;
+    // a new global path around what the lidar has seen (if allowed), and the recovery motions
+    if (replanAllowed() && replan(robot, cm)) {
+      cmd.replanned = true;
+      localGoal();
+    }
+    return recover(robot, v, cmd.local_goal, cm, std::move(cmd), true);
+  }
   // ---- dynamic window ----
   const double T = config_.control_period;
   const double vc = std::clamp(v, config_.min_v, config_.max_v), wc = std::clamp(w, -config_.max_w, config_.max_w);
@@ -355,31 +561,39 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
   const double dt = config_.sim_step;
   const double horizon = steps * dt;
   const double fpd = config_.forward_point_distance * std::clamp((goal_dist - config_.goal_tolerance) / 1.0, 0.0, 1.0);
+  const double reach = std::max(std::abs(v_lo), std::abs(v_hi)) * horizon;
+  buildFields(cm, robot, reach + fpd, closest, goal_index);
+  // the local goal cut off from the robot (within the window): plan around the obstacles seen
+  if (targets_ > 0 && goal_targets_reached_ == 0 && replanAllowed() && replan(robot, cm)) {
+    cmd.replanned = true;
+    localGoal();
+    buildFields(cm, robot, reach + fpd, closest, goal_index);
+  }
 
-  // ---- people (expert): culled, predicted per step ----
+  // ---- people: culled; expert: predicted per step, baseline: the costmap's snapshot ----
   const ProxemicModel& model = cm.proxemic();
   const bool predict = config_.predict_people;
+  const std::vector<Person>& crowd = predict ? people : cm.people();
+  const int per_person = predict ? steps : 1;
   active_.clear();
   step_prepared_.clear();
-  if (predict) {
-    const double thr = config_.circumscribed_radius + config_.person_radius + config_.person_margin;
-    const double reach = std::max(std::abs(v_lo), std::abs(v_hi)) * horizon;
-    for (const Person& p : people) {
-      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.vx) || !std::isfinite(p.vy)) continue;
-      const double speed = std::hypot(p.vx, p.vy);
-      const double d0 = std::hypot(p.x - robot.x, p.y - robot.y);
-      if (d0 > reach + speed * horizon + std::max(thr, model.supportRadius(speed)) + 0.1) continue;
-      Active a;
-      a.person = p;
-      const double t_eff = std::min(thr, std::max(0.0, d0 - 0.05));
-      a.threshold2 = t_eff * t_eff;
-      active_.push_back(a);
-    }
-    step_prepared_.resize(active_.size() * static_cast<size_t>(steps));
-    for (size_t a = 0; a < active_.size(); ++a)
-      for (int k = 1; k <= steps; ++k)
-        step_prepared_[a * steps + (k - 1)] = model.prepare(active_[a].person, k * dt);
+  const double thr = config_.circumscribed_radius + config_.person_radius + config_.person_margin;
+  for (const Person& p : crowd) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.vx) || !std::isfinite(p.vy)) continue;
+    const double speed = std::hypot(p.vx, p.vy);
+    const double d0 = std::hypot(p.x - robot.x, p.y - robot.y);
+    const double travel = predict ? speed * horizon : 0.0;
+    if (d0 > reach + travel + std::max(predict ? thr : 0.0, model.supportRadius(speed)) + 0.1) continue;
+    Active a;
+    a.person = p;
+    const double t_eff = predict ? std::min(thr, std::max(0.0, d0 - 0.05)) : 0.0;
+    a.threshold2 = t_eff * t_eff;
+    active_.push_back(a);
   }
+  step_prepared_.resize(active_.size() * static_cast<size_t>(per_person));
+  for (size_t a = 0; a < active_.size(); ++a)
+    for (int k = 0; k < per_person; ++k)
+      step_prepared_[a * per_person + k] = model.prepare(active_[a].person, predict ? (k + 1) * dt : 0.0);
   const double inv_amp = 1.0 / model.config().amplitude;
 
   // ---- rollouts ----
@@ -398,6 +612,7 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
     const double wi = nw == 1 ? 0.5 * (w_lo + w_hi) : w_lo + (w_hi - w_lo) * iw / (nw - 1);
     const double cw = std::cos(wi * dt), sw = std::sin(wi * dt);
     const double ch0 = std::cos(robot.yaw + 0.5 * wi * dt), sh0 = std::sin(robot.yaw + 0.5 * wi * dt);
+    const int n_steps = rolloutSteps(wi, steps, dt);
     for (int iv = 0; iv < nv; ++iv) {
       const double vi = nv == 1 ? 0.5 * (v_lo + v_hi) : v_lo + (v_hi - v_lo) * iv / (nv - 1);
       ++cmd.sampled;
@@ -406,7 +621,7 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
       bool valid = true;
       int max_cost = 0;
       double social = 0.0;
-      for (int k = 1; k <= steps; ++k) {
+      for (int k = 1; k <= n_steps; ++k) {
         x += vi * dt * ch;
         y += vi * dt * sh;
         double t = ch * cw - sh * sw;
@@ -425,22 +640,19 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
           break;
         }
         max_cost = std::max<int>(max_cost, cm.inflationAt(idx));
-        if (predict) {
-          double sc = 0.0;
-          for (size_t a = 0; a < active_.size(); ++a) {
-            const ProxemicModel::Prepared& pp = step_prepared_[a * steps + (k - 1)];
-            const double dx = x - pp.x, dy = y - pp.y;
-            if (dx * dx + dy * dy < active_[a].threshold2) {
-              valid = false;
-              break;
-            }
-            sc = std::max(sc, model.eval(pp, x, y));
+        double sc = 0.0;
+        const size_t kk = predict ? static_cast<size_t>(k - 1) : 0;
+        for (size_t a = 0; a < active_.size(); ++a) {
+          const ProxemicModel::Prepared& pp = step_prepared_[a * per_person + kk];
+          const double dx = x - pp.x, dy = y - pp.y;
+          if (dx * dx + dy * dy < active_[a].threshold2) {
+            valid = false;
+            break;
           }
-          if (!valid) break;
-          social += sc;
-        } else {
-          social += cm.socialAt(idx);
+          sc = std::max(sc, model.eval(pp, x, y));
         }
+        if (!valid) break;
+        social += sc;
       }
       if (!valid) continue;
       ++cmd.valid;
@@ -452,8 +664,9 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
                                           : std::hypot(goal_seed_.x - fx, goal_seed_.y - fy) + config_.unreachable_penalty;
       const double score = config_.path_weight * pdist + config_.goal_weight * gdist +
                            config_.obstacle_weight * max_cost / 252.0 +
-                           config_.social_weight * social * inv_amp * dt +
-                           config_.speed_weight * (config_.max_v - vi) / config_.max_v;
+                           config_.social_weight * social * inv_amp * dt * steps / n_steps +
+                           config_.speed_weight * (config_.max_v - vi) / config_.max_v +
+                           config_.twirling_weight * std::abs(wi) / config_.max_w;
       if (score < best_score) {
         best_score = score;
         best_v = vi;
@@ -461,14 +674,15 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
       }
     }
   }
-  if (cmd.valid == 0) return recover(robot, v, cmd.local_goal, cm, std::move(cmd));
+  if (cmd.valid == 0) return recover(robot, v, cmd.local_goal, cm, std::move(cmd), false);
   cmd.v = best_v;
   cmd.w = best_w;
   cmd.score = best_score;
-  cmd.trajectory.reserve(static_cast<size_t>(steps) + 1);
+  const int best_steps = rolloutSteps(best_w, steps, dt);
+  cmd.trajectory.reserve(static_cast<size_t>(best_steps) + 1);
   cmd.trajectory.push_back(robot);
   double x = robot.x, y = robot.y;
-  for (int k = 1; k <= steps; ++k) {
+  for (int k = 1; k <= best_steps; ++k) {
     const double yaw_mid = robot.yaw + (k - 0.5) * best_w * dt;
     x += best_v * dt * std::cos(yaw_mid);
     y += best_v * dt * std::sin(yaw_mid);

@@ -78,6 +78,38 @@ ProxemicModel::Prepared ProxemicModel::prepare(const Person& person, double t) c
   return p;
 }
 
+namespace {
+
+// Narrows [x_lo, x_hi] to where lo <= k * x + m <= hi (k may be 0).
+void clipLinear(double k, double m, double lo, double hi, double* x_lo, double* x_hi) {
+  if (std::abs(k) < 1e-12) {
+    if (m < lo || m > hi) {
+      *x_lo = 1.0;
+      *x_hi = 0.0;  // empty
+    }
+    return;
+  }
+  double a = (lo - m) / k, b = (hi - m) / k;
+  if (a > b) std::swap(a, b);
+  *x_lo = std::max(*x_lo, a);
+  *x_hi = std::min(*x_hi, b);
+}
+
+}  // namespace
+
+bool ProxemicModel::rowSpan(const Prepared& p, double y, double* x_lo, double* x_hi) const {
+  const double dy = y - p.y;
+  if (std::abs(dy) > p.radius) return false;
+  const double r_front = std::sqrt(e_max_ / p.k_front), r_rear = std::sqrt(e_max_ / p.k_rear);
+  const double r_side = std::sqrt(e_max_ / p.k_side);
+  *x_lo = p.x - p.radius;
+  *x_hi = p.x + p.radius;
+  // a = (x - px) c + dy s in [-r_rear, r_front], b = -(x - px) s + dy c in [-r_side, r_side]
+  clipLinear(p.c, dy * p.s - p.x * p.c, -r_rear, r_front, x_lo, x_hi);
+  clipLinear(-p.s, dy * p.c + p.x * p.s, -r_side, r_side, x_lo, x_hi);
+  return *x_lo <= *x_hi;
+}
+
 double ProxemicModel::supportRadius(double speed) const {
   const double sf = config_.sigma_front * (1.0 + config_.velocity_factor * speed);
   return std::max({sf, config_.sigma_rear, config_.sigma_side}) * std::sqrt(2.0 * e_max_);

@@ -77,8 +77,35 @@ LaserScan scanTemplate() {
   return s;
 }
 
-// A 1080-beam 270 deg scan ray-cast against the world grid and people (circles of 0.25 m).
-LaserScan castScan(const planning::OccupancyGrid& world, const Pose2& laser, const std::vector<Person>& people) {
+// The world for the simulated lidar: the grid plus a Chebyshev distance transform (cells) for
+// sphere tracing (Euclidean distance to an occupied cell >= (chebyshev - 1) cells).
+struct RayWorld {
+  const planning::OccupancyGrid* grid;
+  std::vector<int> cheb;
+  explicit RayWorld(const planning::OccupancyGrid& g) : grid(&g), cheb(g.data.size()) {
+    const int w = g.width, h = g.height, big = 1 << 20;
+    for (size_t i = 0; i < cheb.size(); ++i) cheb[i] = g.data[i] >= 65 ? 0 : big;
+    auto at = [&](int x, int y) -> int& { return cheb[static_cast<size_t>(y) * w + x]; };
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        for (const auto& [dx, dy] : {std::pair{-1, 0}, {-1, -1}, {0, -1}, {1, -1}})
+          if (x + dx >= 0 && x + dx < w && y + dy >= 0) at(x, y) = std::min(at(x, y), at(x + dx, y + dy) + 1);
+    for (int y = h - 1; y >= 0; --y)
+      for (int x = w - 1; x >= 0; --x)
+        for (const auto& [dx, dy] : {std::pair{1, 0}, {1, 1}, {0, 1}, {-1, 1}})
+          if (x + dx >= 0 && x + dx < w && y + dy < h) at(x, y) = std::min(at(x, y), at(x + dx, y + dy) + 1);
+  }
+  // free distance lower bound at (x, y), m; 0 in an occupied cell or outside
+  double clearance(double x, double y) const {
+    const int cx = static_cast<int>(std::floor(x / kRes)), cy = static_cast<int>(std::floor(y / kRes));
+    if (cx < 0 || cy < 0 || cx >= grid->width || cy >= grid->height) return 0.0;
+    const int c = cheb[static_cast<size_t>(cy) * grid->width + cx];
+    return c == 0 ? 0.0 : (c - 1) * kRes;
+  }
+};
+
+// A 1080-beam 270 deg scan ray-cast against the world and people (circles of 0.25 m), to 8 m.
+LaserScan castScan(const RayWorld& world, const Pose2& laser, const std::vector<Person>& people) {
   LaserScan scan = scanTemplate();
   for (size_t i = 0; i < scan.ranges.size(); ++i) {
     const double a = laser.yaw + scan.angle_min + i * scan.angle_increment;
@@ -89,14 +116,21 @@ LaserScan castScan(const planning::OccupancyGrid& world, const Pose2& laser, con
       const double b = dx * c + dy * s, disc = b * b - (dx * dx + dy * dy - 0.0625);
       if (disc >= 0.0 && b - std::sqrt(disc) > 0.0) r = std::min(r, b - std::sqrt(disc));
     }
-    for (double t = 0.0; t < std::min(r, 8.0); t += 0.02)
-      if (occupiedAt(world, laser.x + t * c, laser.y + t * s)) {
+    for (double t = 0.0; t < std::min(r, 8.0);) {
+      const double x = laser.x + t * c, y = laser.y + t * s;
+      if (occupiedAt(*world.grid, x, y)) {
         r = t;
         break;
       }
+      t += std::max(0.01, world.clearance(x, y));
+    }
     scan.ranges[i] = static_cast<float>(r);
   }
   return scan;
+}
+
+LaserScan castScan(const planning::OccupancyGrid& world, const Pose2& laser, const std::vector<Person>& people) {
+  return castScan(RayWorld(world), laser, people);
 }
 
 Pose2 laserOf(const Pose2& robot) {
@@ -130,6 +164,7 @@ struct Loop {
   std::vector<Command> commands;
   bool track_walls = false;
   bool keep_commands = false;
+  int replans = 0;
 
   bool footprintHitsWorld() const {
     const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
@@ -142,18 +177,19 @@ struct Loop {
   void run(int max_ticks) {
     LayeredCostmap costmap(cm_config, static_map);
     DwaPlanner dwa(dwa_config);
+    const RayWorld ray_world(world);
     for (ticks = 0; ticks < max_ticks; ++ticks) {
       for (const Person& p : people)
         min_person_distance = std::min(min_person_distance, std::hypot(p.x - robot.x, p.y - robot.y));
       if (track_walls) min_wall_distance = std::min(min_wall_distance, wallDistance(world, robot.x, robot.y));
       footprint_hit = footprint_hit || footprintHitsWorld();
       const Pose2 laser = laserOf(robot);
-      costmap.update(robot, laser, castScan(world, laser, people), people);
+      costmap.update(robot, laser, castScan(ray_world, laser, people), people);
       Command cmd = dwa.compute(robot, v, w, path, costmap, people);
       if (std::getenv("DLN_NAVSTACK_DEBUG"))
-        std::printf("t %4d robot %6.2f %6.2f %6.2f v %5.2f w %5.2f | cmd %5.2f %5.2f mode %d valid %3d score %.3f | person %s\n",
+        std::printf("t %4d robot %6.2f %6.2f %6.2f v %5.2f w %5.2f | cmd %5.2f %5.2f mode %d valid %3d score %.3f%s | person %s\n",
                     ticks, robot.x, robot.y, robot.yaw, v, w, cmd.v, cmd.w, static_cast<int>(cmd.mode), cmd.valid,
-                    cmd.score,
+                    cmd.score, cmd.replanned ? " REPLAN" : "",
                     people.empty() ? "-" : (std::to_string(people[0].x) + " " + std::to_string(people[0].y) + " d " +
                                             std::to_string(std::hypot(people[0].x - robot.x, people[0].y - robot.y))).c_str());
       if (cmd.goal_reached) {
@@ -172,6 +208,7 @@ struct Loop {
       }
       if (keep_commands) commands.push_back(std::move(cmd));
     }
+    replans = dwa.replans();
   }
 };
 
@@ -183,7 +220,7 @@ double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 // proxemic layer
 
 TEST(Proxemic, ValuesAtKnownPoints) {
-  SocialConfig cfg;  // A 77, sigmas 0.5, velocity_factor 1
+  SocialConfig cfg;  // A 77, sigmas 0.6, velocity_factor 2, cutoff 2
   const Person standing{2.0, 3.0, 0.0, 0.0};
   EXPECT_NEAR(proxemicCost(cfg, standing, 2.0, 3.0), cfg.amplitude, 1e-9);
   EXPECT_NEAR(proxemicCost(cfg, standing, 2.0, 3.0 + cfg.sigma_side), cfg.amplitude * std::exp(-0.5), 1e-9);
@@ -193,7 +230,8 @@ TEST(Proxemic, ValuesAtKnownPoints) {
   EXPECT_NEAR(proxemicCost(cfg, standing, 2.7, 3.0), proxemicCost(cfg, standing, 2.0, 3.7), 1e-12);
   // far away: 0 (below the cutoff)
   EXPECT_EQ(proxemicCost(cfg, standing, 6.0, 3.0), 0.0);
-  EXPECT_EQ(proxemicCost(cfg, standing, 2.0, 3.0 + 1.5), 0.0);  // 3 sigma: 77 e^-4.5 = 0.86 < 1
+  EXPECT_EQ(proxemicCost(cfg, standing, 2.0, 3.0 + 3.0 * cfg.sigma_side), 0.0);  // 3 sigma: 77 e^-4.5 = 0.86 < 2
+  EXPECT_GT(proxemicCost(cfg, standing, 2.0, 3.0 + 2.5 * cfg.sigma_side), cfg.cutoff);  // 2.5 sigma: 3.4
 
   // walking along +y at 1.2 m/s: front sigma 0.5 * (1 + 1.2) = 1.1 m
   const Person walking{0.0, 0.0, 0.0, 1.2};
@@ -242,12 +280,15 @@ TEST(Proxemic, RasterisedIntoTheWindowAndCombined) {
   const auto map = freeMap(12.0, 12.0);
   LayeredCostmap cm(CostmapConfig{}, map);
   const Pose2 robot{6.0, 6.0, 0.0};
-  const std::vector<Person> people{{7.0, 6.5, 0.0, 1.0}};
+  const std::vector<Person> people{{7.025, 6.525, 0.0, 1.0}};  // on a cell centre
   cm.update(robot, laserOf(robot), LaserScan{}, people);
-  EXPECT_EQ(cm.socialCostAt(7.0, 6.5), std::lround(77.0 * std::exp(-0.5 * ((0.025 * 0.025 * 2) / 0.25))) + 0);
-  for (double x = 5.0; x < 9.0; x += 0.13)
-    for (double y = 4.0; y < 9.0; y += 0.17) {
-      EXPECT_NEAR(cm.socialCostAt(x, y), cm.socialCost(x, y, people), 8.0) << x << " " << y;  // cell centre vs point
+  EXPECT_EQ(cm.socialCostAt(7.01, 6.51), 77);
+  for (double x = 4.0; x < 10.0; x += 0.13)
+    for (double y = 2.0; y < 11.0; y += 0.17) {
+      // the raster holds the exact cost at the cell's centre, rounded
+      const double cx = cm.windowOriginX() + (std::floor((x - cm.windowOriginX()) / kRes) + 0.5) * kRes;
+      const double cy = cm.windowOriginY() + (std::floor((y - cm.windowOriginY()) / kRes) + 0.5) * kRes;
+      EXPECT_NEAR(cm.socialCostAt(x, y), cm.socialCost(cx, cy, people), 0.51) << x << " " << y;
       EXPECT_EQ(cm.cost(x, y), std::max(cm.socialCostAt(x, y), cm.inflationCost(x, y)));
     }
   // the snapshot is stretched in front (+y) of the walking person
@@ -390,6 +431,8 @@ TEST(Inflation, DistanceFieldMatchesBruteForce) {
   LayeredCostmap cm(cfg, map);
   const Pose2 robot{4.1, 3.7, 0.0};
   cm.update(robot, laserOf(robot), LaserScan{}, {});
+  EXPECT_NEAR(cm.maxDistance(), 1.1, 1e-9);
+  int checked = 0, near = 0;
   for (int j = 0; j < cm.windowHeight(); j += 3)
     for (int i = 0; i < cm.windowWidth(); i += 3) {
       const double x = cm.windowOriginX() + (i + 0.5) * kRes, y = cm.windowOriginY() + (j + 0.5) * kRes;
@@ -403,8 +446,15 @@ TEST(Inflation, DistanceFieldMatchesBruteForce) {
             continue;  // only obstacles inside the window count
           best = std::min(best, std::hypot(ox - x, oy - y));
         }
-      ASSERT_NEAR(cm.obstacleDistance(x, y), best, 1e-4) << i << " " << j;
+      if (best <= cm.maxDistance()) ++near;
+      if (best <= cm.maxDistance()) {
+        ASSERT_NEAR(cm.obstacleDistance(x, y), best, 1e-4) << i << " " << j;
+      } else {
+        ASSERT_GT(cm.obstacleDistance(x, y), cm.maxDistance()) << i << " " << j;
+      }
+      ++checked;
     }
+  EXPECT_GT(near, checked / 2);
 }
 
 TEST(Footprint, RectangleCheckIsExactUpToACell) {
@@ -564,46 +614,149 @@ TEST(Dwa, DrivesAroundABoxTheMapDoesNotKnow) {
   EXPECT_FALSE(loop.footprint_hit);
 }
 
+TEST(Dwa, ReplansAroundAWallTheMapDoesNotKnow) {
+  // the static path runs straight through a wall; the way round (its far end) lies outside
+  // the 10 m window, so only re-planning on the lidar's marks finds it
+  Loop loop;
+  loop.static_map = room(20.0, 16.0);
+  loop.world = loop.static_map;
+  addBox(loop.world, 10.0, 0.0, 10.2, 13.8);  // gap y 13.8 .. 15.9
+  loop.robot = {5.0, 3.0, 0.0};
+  loop.path = straightPath({5.0, 3.0}, {15.0, 3.0});
+  loop.run(900);
+  EXPECT_TRUE(loop.reached);
+  EXPECT_GE(loop.replans, 1);
+  EXPECT_FALSE(loop.footprint_hit);
+  // without re-planning it stays on this side
+  Loop stuck = loop;
+  stuck.robot = {5.0, 3.0, 0.0};
+  stuck.v = stuck.w = 0.0;
+  stuck.reached = false;
+  stuck.dwa_config.replan = false;
+  stuck.run(300);
+  EXPECT_FALSE(stuck.reached);
+  EXPECT_LT(stuck.robot.x, 10.0);
+}
+
+TEST(Dwa, GoesAroundAStandingPersonOnThePath) {
+  Loop loop;
+  loop.static_map = room(14.0, 8.0);
+  loop.world = loop.static_map;
+  loop.robot = {2.0, 4.0, 0.0};
+  loop.path = straightPath({2.0, 4.0}, {12.0, 4.0});
+  loop.people = {{7.0, 4.05, 0.0, 0.0}};
+  loop.run(400);
+  EXPECT_TRUE(loop.reached);
+  EXPECT_GT(loop.min_person_distance, 1.0);
+  EXPECT_LT(loop.ticks, 330);
+}
+
+TEST(ObstacleLayer, WalkingPeopleLeaveNoTrailStandingPeopleStayMarked) {
+  const auto map = room(12.0, 10.0);
+  CostmapConfig cfg;
+  LayeredCostmap cm(cfg, map);
+  const RayWorld world(map);
+  const Pose2 robot{2.0, 5.0, 0.0};
+  // a person walks across 3 m ahead, while another one stands 2.5 m ahead-left
+  Person walker{5.0, 2.0, 0.0, 1.2};
+  const Person stander{4.0, 6.5, 0.0, 0.0};
+  bool walker_marked = false;
+  for (int k = 0; k < 50; ++k) {
+    const std::vector<Person> people{walker, stander};
+    cm.update(robot, laserOf(robot), castScan(world, laserOf(robot), people), people);
+    if (k == 10) walker_marked = cm.isMarked(walker.x - 0.24, walker.y) || cm.isMarked(walker.x - 0.2, walker.y);
+    walker.y += 0.12;
+  }
+  EXPECT_TRUE(walker_marked);
+  // the walker (now at y = 8) is the only thing near its old path
+  for (double y = 2.0; y < 7.2; y += 0.05)
+    for (double x = 4.6; x < 5.4; x += 0.05) EXPECT_FALSE(cm.isMarked(x, y)) << x << " " << y;
+  int stander_marks = 0;
+  for (double y = 6.15; y < 6.85; y += 0.05)
+    for (double x = 3.65; x < 4.35; x += 0.05) stander_marks += cm.isMarked(x, y);
+  EXPECT_GT(stander_marks, 5);
+  // with the clearing off, the trail stays (in the shadow of the walker nothing clears it)
+  CostmapConfig off = cfg;
+  off.people_clearing_radius = 0.0;
+  LayeredCostmap cm2(off, map);
+  walker = {5.0, 2.0, 0.0, 1.2};
+  for (int k = 0; k < 50; ++k) {
+    const std::vector<Person> people{walker, stander};
+    cm2.update(robot, laserOf(robot), castScan(world, laserOf(robot), people), people);
+    walker.y += 0.12;
+  }
+  int trail = 0;
+  for (double y = 2.0; y < 7.2; y += 0.05)
+    for (double x = 4.6; x < 5.4; x += 0.05) trail += cm2.isMarked(x, y);
+  EXPECT_GT(trail, 0);
+}
+
 namespace {
-// A person crossing the robot's straight path at 1.2 m/s, timed to meet the robot.
-Loop crossing(bool expert, bool social) {
+// A person crossing the robot's straight path (along +x at y = 6) at x = 5.5, `dir` = +1
+// walking up (+y), -1 down, reaching the path `when` seconds after the start. The robot
+// starts at rest and reaches x ~ 5.5 after ~6.5 s, so when = 6.5 is a collision course.
+Loop crossing(bool expert, bool social, double when, double dir, double speed = 1.2) {
   Loop loop;
   loop.static_map = room(16.0, 12.0);
   loop.world = loop.static_map;
   loop.dwa_config = expert ? DwaConfig::expert() : DwaConfig{};
-  if (std::getenv("SW")) loop.dwa_config.social_weight = std::atof(std::getenv("SW"));
-  if (std::getenv("VF")) loop.cm_config.social.velocity_factor = std::atof(std::getenv("VF"));
-  if (std::getenv("AMP")) loop.cm_config.social.amplitude = std::atof(std::getenv("AMP"));
-  if (std::getenv("SIG")) loop.cm_config.social.sigma_side = loop.cm_config.social.sigma_rear = loop.cm_config.social.sigma_front = std::atof(std::getenv("SIG"));
   if (!social) loop.dwa_config.social_weight = 0.0;
   loop.robot = {2.0, 6.0, 0.0};
   loop.path = straightPath({2.0, 6.0}, {14.0, 6.0});
-  // the robot reaches x ~ 5.5 after ~6.5 s; the person reaches y = 6 then
-  loop.people = {{5.5, 6.0 - 1.2 * 6.5, 0.0, 1.2}};
+  loop.people = {{5.5, 6.0 - dir * speed * when, 0.0, dir * speed}};
   loop.run(300);
   return loop;
 }
 }  // namespace
 
 TEST(Dwa, ExpertKeepsOutOfPersonalSpaceOfACrossingPerson) {
-  const Loop with = crossing(true, true);
-  const Loop without = crossing(true, false);
-  EXPECT_GT(with.min_person_distance, 1.0);
+  for (const double when : {4.5, 5.5, 6.5, 7.5})
+    for (const double dir : {1.0, -1.0}) {
+      const Loop with = crossing(true, true, when, dir);
+      EXPECT_GT(with.min_person_distance, 1.2) << when << " " << dir;  // outside personal space (DESIGN §6: PS)
+      EXPECT_TRUE(with.reached) << when << " " << dir;
+      EXPECT_FALSE(with.footprint_hit);
+    }
+  // without the social term only the hard clearance (0.45 + 0.25 + 0.1 m) is left
+  const Loop without = crossing(true, false, 6.5, 1.0);
   EXPECT_LT(without.min_person_distance, 1.0);
-  EXPECT_TRUE(with.reached);
-  EXPECT_FALSE(with.footprint_hit);
+  EXPECT_GT(without.min_person_distance, 0.75);
 }
 
 TEST(Dwa, BaselineKeepsClearOfACrossingPerson) {
-  const Loop with = crossing(false, true);
-  const Loop without = crossing(false, false);
-  EXPECT_GT(with.min_person_distance, 0.5);
-  EXPECT_LT(without.min_person_distance, 0.5);
-  EXPECT_TRUE(with.reached);
+  // the baseline sees the person's current position only (the stretched Gaussian in front
+  // of them): it yields when the person will cross ahead of it
+  for (const double when : {4.5, 5.5, 6.5})
+    for (const double dir : {1.0, -1.0}) {
+      const Loop with = crossing(false, true, when, dir);
+      EXPECT_GT(with.min_person_distance, 1.0) << when << " " << dir;
+      EXPECT_TRUE(with.reached) << when << " " << dir;
+    }
+  // a person catching up from the side-rear (the robot is already past): no prediction,
+  // but still no contact (PC, 0.5 m)
+  EXPECT_GT(crossing(false, true, 7.5, 1.0).min_person_distance, 0.5);
+  const Loop without = crossing(false, false, 6.5, 1.0);
+  EXPECT_LT(without.min_person_distance, 0.5);  // a PC event (DESIGN §6)
+}
+
+TEST(Dwa, ExpertDoesNotFreezeBesideAClosePerson) {
+  // a person standing 0.7 m to the robot's left (inside the 0.8 m clearance): the expert
+  // moves on, without getting closer than now
+  const auto map = room(10.0, 10.0);
+  LayeredCostmap cm(CostmapConfig{}, map);
+  DwaPlanner dwa(DwaConfig::expert());
+  const Pose2 robot{3.0, 5.0, 0.0};
+  const std::vector<Person> people{{3.0, 5.7, 0.0, 0.0}};
+  cm.update(robot, laserOf(robot), castScan(map, laserOf(robot), people), people);
+  const Command cmd = dwa.compute(robot, 0.2, 0.0, straightPath({3.0, 5.0}, {8.0, 5.0}), cm, people);
+  EXPECT_FALSE(cmd.recovery);
+  EXPECT_GT(cmd.v, 0.0);
+  for (const Pose2& p : cmd.trajectory) EXPECT_GE(std::hypot(p.x - 3.0, p.y - 5.7), 0.65 - 1e-9);
 }
 
 TEST(Dwa, RecoveryWhenBoxedInNeverCommandsIntoObstacles) {
-  // boxes 0.1 m from the footprint's front and sides: no forward rollout is valid
+  // boxes 0.1 m from the footprint's front and sides: the robot can only creep forward and
+  // cannot turn; after stuck_timeout without progress it backs out
   auto map = room(8.0, 8.0);
   addBox(map, 4.0 + 0.35 + 0.10, 3.0, 4.0 + 0.35 + 0.3, 5.0);   // ahead
   addBox(map, 3.0, 4.0 + 0.28 + 0.10, 4.6, 4.0 + 0.28 + 0.3);   // left
@@ -614,35 +767,39 @@ TEST(Dwa, RecoveryWhenBoxedInNeverCommandsIntoObstacles) {
   const auto path = straightPath({4.0, 4.0}, {7.0, 4.0});
   double v = 0.0, w = 0.0;
   bool backed_up = false;
-  for (int k = 0; k < 30; ++k) {
+  double min_x = robot.x;
+  for (int k = 0; k < 100; ++k) {
     cm.update(robot, laserOf(robot), castScan(map, laserOf(robot), {}), {});
     const Command cmd = dwa.compute(robot, v, w, path, cm, {});
     backed_up = backed_up || cmd.mode == Command::Mode::BackUp;
+    EXPECT_NE(cmd.mode, Command::Mode::Rotate) << "rotation is blocked, tick " << k;
     v += std::clamp(cmd.v - v, -0.1, 0.1);
     w += std::clamp(cmd.w - w, -0.25, 0.25);
     robot.x += v * 0.1 * std::cos(robot.yaw + 0.05 * w);
     robot.y += v * 0.1 * std::sin(robot.yaw + 0.05 * w);
     robot.yaw += w * 0.1;
+    min_x = std::min(min_x, robot.x);
     const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
     for (double a = -0.35; a <= 0.35001; a += 0.025)
       for (double b = -0.28; b <= 0.28001; b += 0.02)
         ASSERT_FALSE(occupiedAt(map, robot.x + a * c - b * s, robot.y + a * s + b * c)) << "tick " << k;
   }
   EXPECT_TRUE(backed_up);
-  EXPECT_LT(robot.x, 3.9);  // it got out backwards
+  EXPECT_LT(min_x, 3.85);  // it got out backwards
 
-  // fully enclosed: Stop
+  // enclosed within the padding on all four sides: nothing is valid, nothing is free: Stop
   auto cage = room(8.0, 8.0);
-  addBox(cage, 4.45, 3.0, 4.7, 5.0);
-  addBox(cage, 3.3, 3.0, 3.55, 5.0);
-  addBox(cage, 3.3, 4.38, 4.7, 4.6);
-  addBox(cage, 3.3, 3.4, 4.7, 3.62);
+  addBox(cage, 4.37, 3.0, 4.6, 5.0);
+  addBox(cage, 3.4, 3.0, 3.63, 5.0);
+  addBox(cage, 3.4, 4.30, 4.6, 4.5);
+  addBox(cage, 3.4, 3.5, 4.6, 3.70);
   LayeredCostmap cm2(CostmapConfig{}, cage);
   const Pose2 r{4.0, 4.0, 0.0};
   cm2.update(r, laserOf(r), castScan(cage, laserOf(r), {}), {});
   DwaPlanner dwa2;
   const Command stop = dwa2.compute(r, 0.0, 0.0, path, cm2, {});
   EXPECT_TRUE(stop.recovery);
+  EXPECT_EQ(stop.valid, 0);
   EXPECT_EQ(stop.mode, Command::Mode::Stop);
   EXPECT_EQ(stop.v, 0.0);
   EXPECT_EQ(stop.w, 0.0);
@@ -650,6 +807,16 @@ TEST(Dwa, RecoveryWhenBoxedInNeverCommandsIntoObstacles) {
   const Command brake = dwa2.compute(r, 0.3, 0.0, path, cm2, {});
   EXPECT_EQ(brake.mode, Command::Mode::Brake);
   EXPECT_EQ(brake.v, 0.0);
+  // only the front is blocked (within the padding): nothing valid, rotation free -> Rotate
+  auto front = room(8.0, 8.0);
+  addBox(front, 4.37, 3.0, 4.6, 5.0);
+  LayeredCostmap cm3(CostmapConfig{}, front);
+  cm3.update(r, laserOf(r), castScan(front, laserOf(r), {}), {});
+  DwaPlanner dwa3;
+  const Command back = dwa3.compute(r, 0.0, 0.0, path, cm3, {});
+  EXPECT_EQ(back.valid, 0);
+  EXPECT_EQ(back.mode, Command::Mode::BackUp);  // rotating would swing a front corner into the box
+  EXPECT_LT(back.v, 0.0);
 }
 
 TEST(Dwa, GoalReachedAndNoPathCommandZero) {

@@ -82,7 +82,7 @@ double percentile(std::vector<double> v, double p) {
 
 int main(int argc, char** argv) {
   std::string map_path = "/work/main/worlds/maps/foyer.yaml";
-  int ticks = 400;
+  int ticks = 600;
   bool expert = false;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];

@@ -13,30 +13,57 @@
 // + obstacle_weight * max_k inflation_k / 252
 // + social_weight   * sum_k social_k / A * sim_step
 // + speed_weight    * (max_v - v) / max_v
+// + twirling_weight * |w| / max_w
 //
+// A rollout whose rotation would exceed max_rollout_rotation is cut there (so a spin cannot
+// come round to face the goal again; its social sum is scaled up to the full horizon).
 // P and G are wavefront (8-connected, obstacle-aware) distance fields over the window at
 // grid_downsample times the costmap's cell size, like dwa_local_planner's MapGrid: P from
 // the global path's cells between the closest path point and the local goal, G from the
 // local goal = the path point `lookahead` metres (along the path) ahead of the closest point
 // (the goal itself near the end). Cells within grid_block_radius of an obstacle block the
-// wavefronts, so G flows around obstacles the global plan does not know (boxes, people).
+// wavefronts (they get values only from the outside, at 6x the step cost, so a robot already
+// close to an obstacle still has a gradient), so G flows around obstacles the global plan
+// does not know (boxes, people) and through no gap narrower than 2 grid_block_radius.
+// G is a cost-to-go, not a plain distance: a step into a cell costs its length times
+// (1 + goal_field_social_factor * social / A + goal_field_obstacle_factor * inflation / 252)
+// (capped at 6x), with the social cost of the (nearly) standing people of the costmap's
+// snapshot (speed <= goal_field_max_person_speed), so, like move_base's planner on the
+// layered costmap, it leads around a standing person's or group's personal space instead of
+// waiting in front of it forever. Walking people are left to the rollouts' social term (a
+// snapshot of a walking person in G makes the robot swerve behind where they were).
 // f = forward_point_distance, faded out over the last metre before the goal.
 //
-// Social term: in baseline mode (predict_people = false) the costmap's rasterised social
-// layer, i.e. the people at their current positions (a static snapshot, as in Lu et al.).
+// Social term (max over people at each pose, analytic Gaussians of the costmap's
+// SocialConfig): in baseline mode (predict_people = false) the people of the costmap's last
+// update at their current positions (the social layer's static snapshot, as in Lu et al.).
 // In the privileged expert mode (predict_people = true) each person is predicted with
 // constant velocity and a pose at time t is scored against the people at t; a pose closer
 // than circumscribed_radius + person_radius + person_margin to a predicted person rejects
 // the rollout (if the person is already closer than that, closer than now minus 5 cm).
 //
-// Recovery, when no rollout is valid: if |v| > brake_speed, command (0, 0) (the base brakes
-// at its acceleration limit); else rotate in place toward the local goal (w = +-recovery_w)
-// if the footprint is collision-free over the next recovery_rotate_angle of rotation, else
-// the same the other way; else back up at -backup_speed if backup_distance behind is free;
-// else stop. Within goal_tolerance of the path's last point: (0, 0) and goal_reached.
+// Recovery, when no rollout is valid (one tick at a time): if |v| > brake_speed, command
+// (0, 0) (the base brakes at its acceleration limit); else, with the local goal more than
+// 2 rad off the heading (behind), back up if that is free; else rotate in place toward the
+// local goal (w = +-recovery_w) if the footprint is collision-free over the next
+// recovery_rotate_angle of rotation, else the same the other way; else back up at
+// -backup_speed if backup_distance behind is free; else stop (Mode::Stop).
+// No progress: when the robot has stayed within stuck_distance and stuck_angle of one pose
+// for stuck_timeout (counted in calls x control_period), it re-plans (below) and the same
+// choice (rotate / back up / stop) is made and kept until the rotation
+// (recovery_rotate_angle) or the back-up (backup_distance) is done, re-checked for
+// collisions every call (like move_base's oscillation recovery). Within goal_tolerance of the path's last point: (0, 0), goal_reached.
 //
-// All state is the closest-path-point hint (and reusable buffers): reset() per episode. The
-// same inputs after the same history give the same command.
+// Re-planning (replan = true; what move_base's global planner on the layered costmap does):
+// when the local goal's wavefront cannot reach the robot within the window, or with a
+// no-progress recovery, a Dijkstra path from the robot to the goal is planned on the static
+// map plus the obstacle layer's marks (inflated by replan_robot_radius), at most once per
+// replan_interval. It replaces the followed path until the caller passes a different
+// global_path; if no path exists, the current one is kept (and the recovery runs).
+//
+// State: the closest-path-point hint, the active path, the progress watch and a running
+// recovery (and reusable buffers): reset() per episode. The same inputs after the same history give the
+// same command.
 #pragma once
 
 #include <cstddef>
@@ -46,6 +73,7 @@
 #include "dln/navstack/costmap.hpp"
 #include "dln/navstack/types.hpp"
 #include "dln/planning/cost_grid.hpp"
+#include "dln/planning/dijkstra.hpp"
 
 namespace dln::navstack {
 
@@ -64,6 +92,7 @@ struct DwaConfig {
   // rollouts
   double sim_time = 2.0;         // s
   double sim_step = 0.1;         // s
+  double max_rollout_rotation = 2.5;  // rad: a fast-turning rollout ends when it has turned this much
   Footprint footprint;           // rectangle footprint (centred on base_link)
   FootprintModel footprint_model = FootprintModel::Rectangle;
   double circumscribed_radius = 0.45;  // m (Circle model, and the expert's clearance to people)
@@ -71,13 +100,17 @@ struct DwaConfig {
   double path_weight = 0.6;      // 1/m
   double goal_weight = 1.0;      // 1/m
   double obstacle_weight = 0.4;
-  double social_weight = 1.5;    // 1/s
+  double social_weight = 6.0;    // 1/s
   double speed_weight = 0.3;
+  double twirling_weight = 0.2;  // x |w| / max_w (dwa_local_planner's twirling cost)
   double lookahead = 3.0;                // m along the path: the local goal
   double forward_point_distance = 0.325; // m
   double goal_tolerance = 0.3;           // m: (0, 0) within this of the path's end (sim success: 0.5 m)
   int grid_downsample = 2;               // wavefront cells = this many costmap cells
-  double grid_block_radius = 0.30;       // m: closer to an obstacle blocks the wavefronts (inscribed + margin)
+  double grid_block_radius = 0.40;       // m: closer to an obstacle blocks the wavefronts (gaps < 0.8 m)
+  double goal_field_social_factor = 4.0;   // G's step cost x (1 + this * social / A + ...)...
+  double goal_field_obstacle_factor = 0.0; // ... + this * inflation / 252), capped at x 6
+  double goal_field_max_person_speed = 0.3;  // m/s: only people this slow shape G
   double unreachable_penalty = 3.0;      // m added to the straight-line distance where a wavefront does not reach
   // privileged expert mode
   bool predict_people = false;
@@ -89,6 +122,13 @@ struct DwaConfig {
   double recovery_rotate_angle = 0.6;    // rad checked ahead of the rotation
   double backup_speed = 0.1;             // m/s
   double backup_distance = 0.3;          // m checked behind
+  double stuck_timeout = 5.0;            // s without progress -> recovery (0: never)
+  double stuck_distance = 0.10;          // m: moving farther than this is progress...
+  double stuck_angle = 0.35;             // rad: ...and so is turning more than this
+  // local replanning (move_base's global planner on the layered costmap)
+  bool replan = true;                    // re-plan around lidar-seen obstacles when blocked or stuck
+  double replan_interval = 2.0;          // s (calls x control_period) at least between two re-plans
+  double replan_robot_radius = 0.45;     // m: inflation of the re-planning grid (circumscribed radius)
   // search window for the closest path point around the last one (along the path)
   double path_search_back = 2.0;         // m
   double path_search_ahead = 8.0;        // m
@@ -109,8 +149,9 @@ struct Command {
   int sampled = 0;                // rollouts evaluated
   int valid = 0;                  // rollouts that passed the collision checks
   double score = 0.0;             // of the chosen rollout (Normal)
-  size_t closest_index = 0;       // closest path point
+  size_t closest_index = 0;       // closest point of the active path
   planning::Point local_goal;     // the lookahead point
+  bool replanned = false;         // this call replaced the active path (see DwaPlanner::activePath)
 };
 
 class DwaPlanner {
@@ -121,9 +162,14 @@ class DwaPlanner {
 
   // robot: pose in the map frame; (v, w): measured velocities (odometry). global_path: the
   // full global plan (map frame), its last point the goal; empty -> (0, 0), Mode::NoPath.
-  // `people` is used in expert mode only (the baseline sees them through the costmap).
+  // `people` is used in expert mode only (the baseline sees costmap.people(), the snapshot of
+  // its last update).
   Command compute(const Pose2& robot, double v, double w, const std::vector<planning::Point>& global_path,
                   const LayeredCostmap& costmap, const std::vector<Person>& people);
+
+  // The path being followed: global_path, or its last re-plan (until global_path changes).
+  const std::vector<planning::Point>& activePath() const { return path_; }
+  int replans() const { return replans_; }  // re-plans since construction / reset
 
  private:
   struct Active {
@@ -131,28 +177,52 @@ class DwaPlanner {
     double threshold2 = 0.0;  // rejection distance^2 (expert)
   };
   void updatePath(const std::vector<planning::Point>& path);
+  void setActivePath(const std::vector<planning::Point>& path);
+  bool replanAllowed() const;
+  bool replan(const Pose2& robot, const LayeredCostmap& costmap);
   size_t closestIndex(const planning::Point& robot);
-  void buildFields(const LayeredCostmap& costmap, size_t closest, size_t goal_index);
-  void wavefront(std::vector<uint32_t>& field);
+  void buildFields(const LayeredCostmap& costmap, const Pose2& robot, double reach, size_t closest,
+                   size_t goal_index);
+  void wavefront(std::vector<uint32_t>& field, bool weighted);
   double fieldValue(const std::vector<uint32_t>& field, double x, double y, const planning::Point& fallback,
                     bool* reached) const;
+  int rolloutSteps(double w, int steps, double dt) const;
   bool poseCollides(const LayeredCostmap& costmap, double x, double y, double c, double s) const;
+  // Rotate / back up / stop (see above); `persist` keeps a rotation or back-up running.
   Command recover(const Pose2& robot, double v, const planning::Point& local_goal, const LayeredCostmap& costmap,
-                  Command cmd) const;
+                  Command cmd, bool persist);
+  bool rotationFree(const LayeredCostmap& costmap, const Pose2& robot, double dir, double angle,
+                    std::vector<Pose2>* poses) const;
+  bool backupFree(const LayeredCostmap& costmap, const Pose2& robot, double distance, std::vector<Pose2>* poses) const;
 
   DwaConfig config_;
-  // path cache
-  std::vector<planning::Point> path_;
+  // path cache: the caller's path and the active one (the same, or a re-plan)
+  std::vector<planning::Point> input_, path_;
+  planning::Dijkstra dijkstra_;
+  long calls_ = 0, last_replan_ = -1000000;
+  int replans_ = 0;
   std::vector<double> arc_;
   size_t hint_ = SIZE_MAX;
+  // progress watch and running recovery
+  Pose2 anchor_;
+  bool anchor_set_ = false;
+  int anchor_ticks_ = 0;
+  Command::Mode running_ = Command::Mode::Normal;  // Rotate or BackUp while one runs
+  double running_dir_ = 0.0;
+  int running_left_ = 0;                             // calls left
   // wavefront grids
   int gw_ = 0, gh_ = 0;
   double gox_ = 0.0, goy_ = 0.0, gres_ = 0.1;
-  std::vector<uint8_t> blocked_;
+  std::vector<uint8_t> blocked_, target_;
+  int targets_ = 0, last_targets_reached_ = 0, goal_targets_reached_ = 0;
   std::vector<uint32_t> path_field_, goal_field_;
   bool goal_field_ok_ = false, path_field_ok_ = false;
   planning::Point goal_seed_;
-  std::vector<int32_t> buckets_[8];
+  std::vector<float> extra_;                 // goal field: extra weight factor per cell
+  std::vector<uint8_t> w_ortho_, w_diag_;    // goal field: step weights into each cell
+  bool goal_weighted_ = false;               // some cell has extra weight
+  static constexpr int kBuckets = 64;
+  std::vector<int32_t> buckets_[kBuckets];
   // rollouts
   std::vector<Active> active_;
   std::vector<ProxemicModel::Prepared> step_prepared_;  // active person a at step k: [a * steps + k - 1]

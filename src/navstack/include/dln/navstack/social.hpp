@@ -20,11 +20,11 @@ namespace dln::navstack {
 
 struct SocialConfig {
   double amplitude = 77.0;       // cost units (0 < A <= 252) at the person's centre (Lu et al.'s default)
-  double sigma_side = 0.5;       // m, std. dev. to the sides
-  double sigma_rear = 0.5;       // m, std. dev. behind
-  double sigma_front = 0.5;      // m, std. dev. in front of a standing person...
-  double velocity_factor = 1.0;  // s/m: ...stretched by (1 + factor * speed) in front (1.2 m/s -> 1.1 m)
-  double cutoff = 1.0;           // cost units: below this the cost is 0
+  double sigma_side = 0.6;       // m, std. dev. to the sides
+  double sigma_rear = 0.6;       // m, std. dev. behind
+  double sigma_front = 0.6;      // m, std. dev. in front of a standing person...
+  double velocity_factor = 2.0;  // s/m: ...stretched by (1 + factor * speed) in front (1.2 m/s -> 2.04 m)
+  double cutoff = 2.0;           // cost units: below this the cost is 0 (support 2.7 sigma)
   void validate() const;         // throws ConfigError
 };
 
@@ -66,6 +66,11 @@ class ProxemicModel {
   }
   // Largest support radius over the people of `config` for a given speed, m.
   double supportRadius(double speed) const;
+  // The exponent beyond which the cost is below the cutoff: ln(A / cutoff).
+  double exponentCutoff() const { return e_max_; }
+  // The x interval of the support's bounding box (oriented with the person) on the line at
+  // height y; false when the line misses it. For rasterising row by row.
+  bool rowSpan(const Prepared& p, double y, double* x_lo, double* x_hi) const;
 
  private:
   static constexpr double kLutScale = 256.0;  // table entries per unit of exponent
