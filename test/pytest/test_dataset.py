@@ -90,7 +90,10 @@ def record(tmp, name, scenario_text, goal, v, w):
                              goal_msg])
         stack.start("rosbag", ["rosbag", "record", "-O", bag, "--lz4", *TOPICS])
         sim = stack.node("sim", "sim_node", {"scenario": scenario, "map_dirs": os.path.join(REPO, "worlds", "maps"),
-                                             "on_episode_end": "exit", "min_state_subscribers": 1})
+                                             "on_episode_end": "exit", "min_state_subscribers": 1,
+                                             # time for rosbag to connect to the controller's
+                                             # cmd_vel before the first tick (slow on a busy machine)
+                                             "controller_settle_time": 2.0})
         # the sim ticks once a controller exists: first let the recorder connect to everything
         wait_connected(stack, "/sim", ["/scan", "/odom", "/tf", "/tracked_persons", "/sim/state", "/clock"])
         wait_connected(stack, "/global_planner", ["/global_plan", "/global_plan/sampled", "/global_plan/subgoal"])
