@@ -766,7 +766,7 @@ def _geometry_warning(bag_name, geoms, spec, warned):
               f"angle; {outside} model beams outside the sensor's field of view read {spec.lidar_clip:g} m (free)")
 
 
-def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=False, progress=None):
+def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=False, progress=None, outcomes=None):
     """Converts ``bags`` into ``out``. Returns (exit status, summary dict)."""
     from tqdm import tqdm
     started = time.time()
@@ -810,6 +810,11 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
                 continue
             _geometry_warning(name, data.geometries, spec, warned)
             n = 0
+            kept = [ep for ep in episodes if outcomes is None or ep["outcome"] in outcomes]
+            for ep in episodes:
+                if ep not in kept:
+                    drops["episode outcome " + str(ep["outcome"])] += len(ep["rows"]["t"])
+            episodes = kept
             for ep in episodes:
                 writer.add_episode(name, path, ep, mode)
                 n += len(ep["rows"]["t"])
@@ -876,6 +881,9 @@ def parse_args(argv=None):
                    help="how cmd_vel is matched to ticks (default auto: fifo for lockstep bags)")
     p.add_argument("--spec", default=None, help="FeatureSpec JSON file overriding the defaults")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--outcomes", default=None,
+                   help="keep only episodes with these outcomes, comma-separated (e.g. reached: successful "
+                        "demonstrations only); default: all")
     p.add_argument("--debug", action="store_true", help="let conversion errors raise (traceback)")
     return p.parse_args(argv)
 
@@ -904,11 +912,13 @@ def main(argv=None):
     if not bags:
         print(f"build_dataset: error: no bag found in {' '.join(args.bags)}", file=sys.stderr)
         return 1
+    outcomes = {o.strip() for o in args.outcomes.split(",") if o.strip()} if args.outcomes else None
     status, s = convert(bags, args.out, spec, topics, args.index, args.cmd_align, args.debug,
-                        progress=True if args.no_progress else None)
+                        progress=True if args.no_progress else None, outcomes=outcomes)
     if len(bags) == 1 and s["skipped"]:
         return status  # the error line said it all
-    drops = ", ".join(f"{k} {s['drops'][k]}" for k in DROP_REASONS if s["drops"].get(k))
+    drops = ", ".join(f"{k} {v}" for k, v in sorted(s["drops"].items(), key=lambda kv: (kv[0] not in DROP_REASONS, kv[0]))
+                      if v)
     print(f"build_dataset: {s['bags']} bag(s): {s['converted']} converted, {s['skipped']} skipped; "
           f"{s['samples']} samples in {s['episodes']} episode(s) in {s['seconds']:.1f} s")
     if drops:

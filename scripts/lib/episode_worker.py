@@ -18,7 +18,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from roslaunchless import REPO, Stack, StackError  # noqa: E402
 
 RECORDED = ["/scan", "/odom", "/tf", "/tf_static", "/tracked_persons", "/global_plan", "/global_plan/sampled",
-            "/global_plan/subgoal", "/cmd_vel", "/sim/state", "/clock", "/map"]
+            "/global_plan/subgoal", "/cmd_vel", "/sim/state", "/sim/episode", "/clock", "/map"]
 MAP_DIR = os.path.join(REPO, "worlds", "maps")
 
 

@@ -653,3 +653,18 @@ def test_another_scan_geometry_is_resampled_with_one_warning(tmp_path):
         ranges = h["ranges"][:].astype(np.float32)
     assert np.all(ranges[:, np.abs(model) > math.radians(90.5)] == 10.0)
     assert np.all(ranges[:, np.abs(model) < math.radians(85.0)] == 3.0)
+
+
+def test_outcomes_filter_keeps_successful_episodes_only(bags, tmp_path):
+    import h5py
+    everything = str(tmp_path / "all.h5")
+    reached = str(tmp_path / "reached.h5")
+    assert run_cli("--bags", bags["curve"], bags["reach"], "--out", everything).returncode == 0
+    r = run_cli("--bags", bags["curve"], bags["reach"], "--out", reached, "--outcomes", "reached")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(everything) as a, h5py.File(reached) as b:
+        outcomes_all = [o.decode() if isinstance(o, bytes) else o for o in a["episodes/outcome"][()]]
+        outcomes_kept = [o.decode() if isinstance(o, bytes) else o for o in b["episodes/outcome"][()]]
+        assert "reached" in outcomes_all and len(set(outcomes_all)) > 1, outcomes_all
+        assert outcomes_kept == ["reached"] * outcomes_all.count("reached")
+        assert 0 < b["t"].shape[0] < a["t"].shape[0]
