@@ -8,6 +8,7 @@ the tick it answers. sim_node pauses between episodes, so an episode is exactly 
 messages between its STARTED and ENDED stamps. Latched topics (map, tf_static) are
 written at the start of every bag.
 """
+import io
 import os
 import struct
 import threading
@@ -53,19 +54,35 @@ class EpisodeRecorder:
         self.latched = {}       # topic -> (time, raw tuple)
         self.latest = genpy.Time(0)
         self.types = {}
+        self.listeners = {}     # topic -> callables(msg_type, bytes), e.g. to watch sim/episode
         self.subs = [rospy.Subscriber(t, rospy.AnyMsg, self._on_msg, callback_args=t, queue_size=2000,
                                       tcp_nodelay=True) for t in topics]
 
+    def listen(self, topic, callback):
+        """Also hands each message of `topic` to callback(msg_type, serialized bytes)."""
+        self.listeners.setdefault(topic, []).append(callback)
+
     def _on_msg(self, msg, topic):
-        header = msg._connection_header
-        msg_type = header["type"]
+        if hasattr(msg, "_buff"):
+            header = msg._connection_header
+            msg_type, md5sum, buff = header["type"], header["md5sum"], bytes(msg._buff)
+        else:
+            # rospy shares one subscription per topic and process: when the process also
+            # subscribes the topic typed (rospy itself does for /clock), messages arrive
+            # deserialised.
+            msg_type, md5sum = msg._type, msg._md5sum
+            out = io.BytesIO()
+            msg.serialize(out)
+            buff = out.getvalue()
         pytype = self.types.get(msg_type)
         if pytype is None:
             pytype = roslib.message.get_message_class(msg_type)
             self.types[msg_type] = pytype
-        raw = (msg_type, bytes(msg._buff), header["md5sum"], pytype)
+        raw = (msg_type, buff, md5sum, pytype)
+        for callback in self.listeners.get(topic, ()):
+            callback(msg_type, buff)
         with self.lock:
-            t = message_time(msg_type, msg._buff)
+            t = message_time(msg_type, buff)
             if t is None or t.is_zero():
                 t = self.latest + ONE_MICROSECOND
             elif t > self.latest and topic not in LATCHED:

@@ -50,14 +50,17 @@ class Worker:
         self.recorder = EpisodeRecorder(RECORDED)
         self.events = {}
         self.status = None
-        rospy.Subscriber("/sim/episode", EpisodeEvent, self._on_event, queue_size=100)
+        # sim/episode is also recorded: one subscription per topic and process, so listen raw.
+        self.recorder.listen("/sim/episode", self._on_event_bytes)
         rospy.Subscriber("/global_plan/status", PlannerStatus, self._on_status, queue_size=100)
         self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
         rospy.wait_for_service("/sim/load_scenario", timeout=30.0)
         self.load = rospy.ServiceProxy("/sim/load_scenario", LoadScenario, persistent=True)
         self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 30.0, "planner and navstack to subscribe the goal")
 
-    def _on_event(self, e):
+    def _on_event_bytes(self, _msg_type, buff):
+        e = self.EpisodeEvent()
+        e.deserialize(buff)
         self.events[(e.episode, e.event)] = e
 
     def _on_status(self, s):

@@ -32,10 +32,18 @@ def test_collects_bags_and_resumes(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     first = rows(tmp_path)
     assert [r["name"] for r in sorted(first, key=lambda r: r["name"])] == ["E1_train_00000", "E1_train_00001"]
+    import rosbag
+    required = {"/scan", "/odom", "/tf", "/tf_static", "/tracked_persons", "/global_plan", "/global_plan/sampled",
+                "/global_plan/subgoal", "/cmd_vel", "/sim/state", "/sim/episode", "/clock", "/map"}
     for r in first:
         assert r["outcome"] == "reached", r
         assert os.path.getsize(r["bag"]) == int(r["bag_bytes"]) > 10000
         assert not os.path.exists(r["bag"] + ".tmp")
+        with rosbag.Bag(r["bag"]) as bag:
+            topics = bag.get_type_and_topic_info().topics
+            assert required <= set(topics), required - set(topics)
+            # one sim/state per tick, ticks 0..N
+            assert topics["/sim/state"].message_count == int(r["ticks"]) + 1
     # Resumable: a second run finds everything done and adds nothing.
     again = run_collect(tmp_path)
     assert again.returncode == 0
