@@ -57,6 +57,7 @@ class Worker:
         rospy.wait_for_service("/sim/load_scenario", timeout=30.0)
         self.load = rospy.ServiceProxy("/sim/load_scenario", LoadScenario, persistent=True)
         self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 30.0, "planner and navstack to subscribe the goal")
+        time.sleep(1.5)  # their other subscriptions connect asynchronously; a missed tick costs a deadline
 
     def _on_event_bytes(self, _msg_type, buff):
         e = self.EpisodeEvent()

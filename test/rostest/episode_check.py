@@ -55,6 +55,9 @@ class EpisodeCheck(unittest.TestCase):
         deadline = time.time() + 10
         while not any(s.state == PlannerStatus.PLANNING for s in statuses) and time.time() < deadline:
             time.sleep(0.01)
+        # The nodes' other subscriptions (G, odom, plan) connect asynchronously: a tick the
+        # controller misses costs a lockstep deadline and changes the run.
+        time.sleep(1.5)
         rospy.wait_for_service("sim/load_scenario", timeout=30)
         reply = rospy.ServiceProxy("sim/load_scenario", LoadScenario)(scenario_path)
         self.assertTrue(reply.ok, reply.message)
