@@ -20,6 +20,7 @@
 
 #include "deep_local_nav/PlannerStatus.h"
 #include "dln/planning/global_path.hpp"
+#include "ros_conversions.hpp"
 
 namespace {
 
@@ -99,13 +100,7 @@ class GlobalPlannerNode {
 
  private:
   void onMap(const nav_msgs::OccupancyGrid::ConstPtr& msg) {
-    pl::OccupancyGrid grid;
-    grid.width = static_cast<int>(msg->info.width);
-    grid.height = static_cast<int>(msg->info.height);
-    grid.resolution = msg->info.resolution;
-    grid.origin_x = msg->info.origin.position.x;
-    grid.origin_y = msg->info.origin.position.y;
-    grid.data = msg->data;
+    const pl::OccupancyGrid grid = dln::nodes::toPlanningGrid(*msg);
     try {
       costs_ = std::make_unique<pl::CostGrid>(grid, params_.cost);
       ROS_INFO("global_planner: map %dx%d at %.3f m", grid.width, grid.height, grid.resolution);
@@ -152,7 +147,7 @@ class GlobalPlannerNode {
     }
     const auto t = tf_buffer_.lookupTransform(params_.map_frame, odom.header.frame_id, odom.header.stamp);
     const auto& q = t.transform.rotation;
-    const double yaw = std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+    const double yaw = dln::nodes::yawOf(q);
     const double ox = odom.pose.pose.position.x, oy = odom.pose.pose.position.y;
     robot->x = t.transform.translation.x + std::cos(yaw) * ox - std::sin(yaw) * oy;
     robot->y = t.transform.translation.y + std::sin(yaw) * ox + std::cos(yaw) * oy;

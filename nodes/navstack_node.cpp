@@ -25,15 +25,14 @@
 #include "deep_local_nav/SimState.h"
 #include "deep_local_nav/TrackedPersons.h"
 #include "navstack_params.hpp"
+#include "ros_conversions.hpp"
 
 namespace {
 
 namespace ns = dln::navstack;
 using deep_local_nav::PlannerStatus;
 
-double yawOf(const geometry_msgs::Quaternion& q) {
-  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-}
+using dln::nodes::yawOf;
 
 ns::Pose2 compose(const ns::Pose2& a, const ns::Pose2& b) {
   const double c = std::cos(a.yaw), s = std::sin(a.yaw);
@@ -74,13 +73,7 @@ class NavstackNode {
   bool expert() const { return params_.mode == "expert"; }
 
   void onMap(const nav_msgs::OccupancyGrid::ConstPtr& msg) {
-    dln::planning::OccupancyGrid grid;
-    grid.width = static_cast<int>(msg->info.width);
-    grid.height = static_cast<int>(msg->info.height);
-    grid.resolution = msg->info.resolution;
-    grid.origin_x = msg->info.origin.position.x;
-    grid.origin_y = msg->info.origin.position.y;
-    grid.data = msg->data;
+    const dln::planning::OccupancyGrid grid = dln::nodes::toPlanningGrid(*msg);
     try {
       costmap_ = std::make_unique<ns::LayeredCostmap>(params_.costmap, grid);
     } catch (const std::exception& e) {
