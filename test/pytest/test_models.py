@@ -1,0 +1,228 @@
+"""models.nets, models.train and models.policy on real recorded samples.
+
+test/pytest/data/policy_samples.npz holds 64 samples of expert episodes recorded through the
+ROS stack and converted by models/dataset.py (48 with >= 2 people, 16 with nobody).
+"""
+import json
+import os
+import shutil
+
+import numpy as np
+import pytest
+import torch
+
+from models import features as F
+from models import nets
+from models import policy as P
+from models import train as T
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+SAMPLES = os.path.join(HERE, "data", "policy_samples.npz")
+SPEC = F.FeatureSpec()
+
+
+@pytest.fixture(scope="module")
+def samples():
+    d = dict(np.load(SAMPLES))
+    assert str(d.pop("feature_fingerprint")) == SPEC.fingerprint()
+    return {k: v.astype(np.float32) if v.dtype != np.int32 else v for k, v in d.items()}
+
+
+def _t(samples, names, idx=slice(None)):
+    return [torch.from_numpy(samples[n][idx]) for n in names]
+
+
+def _proposed():
+    torch.manual_seed(0)
+    return nets.ProposedPolicy(nets.LocalPlanner(SPEC), nets.VelocityController(SPEC)).eval()
+
+
+def test_shapes_and_attention_sums_to_one(samples):
+    model = _proposed()
+    with torch.no_grad():
+        cmd, local_plan, a, b = model(*_t(samples, P.INPUTS["proposed"]))
+        gc_cmd, gc_att = nets.GoalController(SPEC).eval()(*_t(samples, P.INPUTS["gc"]))
+        tc_cmd, _ = nets.TrajectoryController(SPEC).eval()(*_t(samples, P.INPUTS["tc"]))
+    n = len(samples["ranges"])
+    assert cmd.shape == (n, 2) and local_plan.shape == (n, 5, 4) and a.shape == (n, 4) and b.shape == (n, 3)
+    assert gc_cmd.shape == (n, 2) and tc_cmd.shape == (n, 2) and gc_att.shape == (n, 0)
+    assert torch.allclose(a.sum(1), torch.ones(n), atol=1e-6) and (a > 0).all()
+    assert torch.allclose(b.sum(1), torch.ones(n), atol=1e-6) and (b > 0).all()
+    assert model.planner.lidar.out_dim == 2560  # Pfeiffer's 40 x 64 map
+
+
+def test_padded_people_change_nothing_real_people_do(samples):
+    model = _proposed()
+    args = _t(samples, P.INPUTS["proposed"])
+    people, mask = args[3].clone(), args[4].clone()
+    assert (mask.sum(1) < SPEC.max_people).all()  # every sample has a padded row to fill
+    garbage = people.clone()
+    free = mask < 0.5
+    garbage[free] = torch.randn(int(free.sum()), people.shape[2]) * 3.0  # padded rows now hold junk
+    with torch.no_grad():
+        ref = model(*args)
+        padded = model(args[0], args[1], args[2], garbage, mask)
+        # the same junk as a real person must change the output (the mask is what hides it)
+        realmask = mask.clone()
+        first_free = free.float().argmax(1)
+        realmask[torch.arange(len(mask)), first_free] = 1.0
+        seen = model(args[0], args[1], args[2], garbage, realmask)
+    for x, y in zip(ref, padded):
+        assert torch.equal(x, y)
+    assert (seen[1] - ref[1]).abs().amax(dim=(1, 2)).min() > 0
+    # nobody at all: f_h is the PointNet of an all-zero pool, finite
+    with torch.no_grad():
+        none = model(args[0], args[1], args[2], garbage, torch.zeros_like(mask))
+    assert all(torch.isfinite(t).all() for t in none)
+
+
+def test_forward_has_no_side_effects(samples):
+    model = _proposed()
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    args = _t(samples, P.INPUTS["proposed"])
+    with torch.no_grad():
+        first = model(*args)
+        second = model(*args)
+    for x, y in zip(first, second):
+        assert torch.equal(x, y)
+    for k, v in model.state_dict().items():
+        assert torch.equal(v, before[k]), k  # BatchNorm statistics untouched in eval mode
+
+
+def test_overfits_64_samples(samples):
+    torch.manual_seed(1)
+    torch.set_num_threads(2)
+    model = nets.LocalPlanner(SPEC)
+    args = _t(samples, P.INPUTS["proposed"])
+    target = torch.from_numpy(samples["future"])
+    scale = torch.tensor([5.0, 5.0, 1.0, 1.0])
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+
+    def loss_now():
+        model.eval()
+        with torch.no_grad():
+            return float(T._mse(model(*args)[0], target, scale))
+    start = loss_now()
+    model.train()
+    for _ in range(150):
+        loss = T._mse(model(*args)[0], target, scale)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    end = loss_now()
+    assert end * 10 <= start, (start, end)
+
+
+def _tiny_dataset(samples, path, episodes=4):
+    from models.dataset import H5Writer
+    n = len(samples["ranges"])
+    w = H5Writer(path, SPEC)
+    per = n // episodes
+    for e in range(episodes):
+        sl = slice(e * per, (e + 1) * per)
+        rows = {k: list(samples[k][sl]) for k in ("ranges", "plan", "subgoal", "odom", "people", "people_mask",
+                                                   "cmd", "future")}
+        rows["t"] = list(np.arange(per) * 0.5)
+        rows["pose_map"] = [np.zeros(3)] * per
+        w.add_episode(f"ep{e}.bag", f"/x/ep{e}.bag", {"rows": rows, "scenario": f"s{e}", "scenario_path": "",
+                                                      "outcome": "reached", "sim_episode": -1, "duration": 10.0},
+                      "fifo")
+    w.close({"num_bags": episodes, "num_skipped": 0})
+
+
+@pytest.fixture(scope="module")
+def trained(samples, tmp_path_factory):
+    """scripts/train's pipeline on a 4-episode dataset (1 epoch per stage)."""
+    root = tmp_path_factory.mktemp("train")
+    data = str(root / "tiny.h5")
+    _tiny_dataset(samples, data)
+    out = str(root / "out")
+    argv = ["--dataset", data, "--out", out, "--epochs", "gc=1,lp=1,vc=1,tc=1", "--batch", "16",
+            "--val-fraction", "0.25", "--no-progress", "--threads", "2"]
+    assert T.main(argv) == 0
+    return {"data": data, "out": out, "argv": argv}
+
+
+def test_stage2_starts_from_stage1_lidar_weights(trained):
+    gc = torch.load(os.path.join(trained["out"], "gc", "checkpoint.pt"))
+    lp = torch.load(os.path.join(trained["out"], "lp", "checkpoint.pt"))
+    gc_lidar = {k: v for k, v in gc["best"]["state"].items() if k.startswith("lidar.")}
+    assert len(gc_lidar) > 10
+    fresh = nets.LocalPlanner(SPEC).state_dict()
+    for k, v in gc_lidar.items():
+        assert torch.equal(lp["best"]["state"][k], v), k       # loaded and kept frozen
+    assert any(not torch.equal(fresh[k], v) for k, v in gc_lidar.items() if v.dtype.is_floating_point)
+    # the rest of the planner did train
+    assert not torch.equal(lp["best"]["state"]["f_g.0.weight"], fresh["f_g.0.weight"])
+    # the exported proposed policy carries the same lidar weights
+    scripted, card = P.load_policy(os.path.join(trained["out"], "models", "proposed"))
+    sd = scripted.state_dict()
+    for k, v in gc_lidar.items():
+        assert torch.equal(sd["planner." + k], v), k
+    assert set(card["training"]["stages"]) == {"gc", "lp", "vc"}
+
+
+def test_training_outputs_and_resume(trained):
+    out = trained["out"]
+    assert os.path.getsize(os.path.join(out, "curves.png")) > 5000
+    lines = [json.loads(x) for x in open(os.path.join(out, "train.log"))]
+    head = lines[0]
+    assert head["data"]["dataset_sha256"] == P.file_sha256(trained["data"]) and head["commit"]
+    assert head["data"]["train_episodes"] == 3 and head["data"]["val_episodes"] == 1
+    assert [x["stage"] for x in lines[1:]] == ["gc", "lp", "vc", "tc"]
+    # the split is by episode: no episode on both sides
+    data = T.Data(trained["data"], 0.25, 0)
+    assert not set(data.arrays["episode"][data.train_idx]) & set(data.arrays["episode"][data.val_idx])
+    # a rerun skips every finished stage (no new epoch lines), a higher epoch count resumes
+    mtime = os.path.getmtime(os.path.join(out, "gc", "checkpoint.pt"))
+    assert T.main(trained["argv"]) == 0
+    assert os.path.getmtime(os.path.join(out, "gc", "checkpoint.pt")) == mtime
+    assert len(open(os.path.join(out, "train.log")).readlines()) == len(lines) + 1
+    argv = [a if a != "gc=1,lp=1,vc=1,tc=1" else "gc=1,lp=1,vc=1,tc=2" for a in trained["argv"]]
+    assert T.main(argv + ["--stages", "tc", "--no-export"]) == 0
+    tc = torch.load(os.path.join(out, "tc", "checkpoint.pt"))
+    assert [h["epoch"] for h in tc["history"]] == [0, 1, 2]
+
+
+def test_export_parity_on_real_samples(trained, samples):
+    for method in P.METHODS:
+        scripted, card = P.load_policy(os.path.join(trained["out"], "models", method), method=method)
+        assert card["feature_fingerprint"] == SPEC.fingerprint()
+        assert card["parity_max_abs_diff"] <= 1e-5
+        eager = P.eager_from_scripted(scripted, method)
+        args = P.input_tensors(method, samples)
+        with torch.no_grad():
+            assert P.max_abs_diff(eager(*args), scripted(*args)) <= 1e-5
+        assert os.path.getsize(os.path.join(trained["out"], "models", method, "policy.pt")) <= 25e6
+
+
+def test_card_mismatch_refused(trained, tmp_path):
+    src = os.path.join(trained["out"], "models", "gc")
+    bad = str(tmp_path / "gc")
+    shutil.copytree(src, bad)
+    card_path = os.path.join(bad, "card.json")
+    card = json.load(open(card_path))
+    card["feature_spec"]["beams"] = 512
+    json.dump(card, open(card_path, "w"))
+    with pytest.raises(P.ModelError) as e:
+        P.load_policy(bad)
+    msg = str(e.value)
+    assert "card.json" in msg and "beams: model 512 vs features 1080" in msg and "\n" not in msg
+    with pytest.raises(P.ModelError, match="not 'proposed'"):
+        P.load_policy(src, method="proposed")
+    shutil.copytree(src, str(tmp_path / "swapped"))
+    shutil.copy(os.path.join(trained["out"], "models", "tc", "policy.pt"), str(tmp_path / "swapped" / "policy.pt"))
+    with pytest.raises(P.ModelError, match="SHA-256 differs"):
+        P.load_policy(str(tmp_path / "swapped"))
+    os.remove(card_path)
+    with pytest.raises(P.ModelError, match="model card missing"):
+        P.load_policy(bad)
+    with pytest.raises(P.ModelError, match="no such model folder"):
+        P.load_policy(str(tmp_path / "nowhere"))
+
+
+def test_train_refuses_missing_dataset(tmp_path, capsys):
+    assert T.main(["--dataset", str(tmp_path / "none.h5"), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"train: error: {tmp_path / 'none.h5'}: no such dataset (build it with scripts/build_dataset)"]
