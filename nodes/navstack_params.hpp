@@ -38,6 +38,8 @@ inline void readDwa(ros::NodeHandle& nh, navstack::DwaConfig* c) {
   nh.param("goal_tolerance", c->goal_tolerance, c->goal_tolerance);
   nh.param("max_v", c->max_v, c->max_v);
   nh.param("max_w", c->max_w, c->max_w);
+  nh.param("person_reject_time", c->person_reject_time, c->person_reject_time);
+  nh.param("progress_timeout", c->progress_timeout, c->progress_timeout);
   c->validate();
 }
 

@@ -32,7 +32,8 @@ from roslaunchless import REPO  # noqa: E402
 SUITES = ["E1", "E2", "E3", "E4"]
 EXPERT_IN_E4 = 518  # 82 (E1-E3) + 518 = 600 expert episodes
 FIELDS = ["name", "suite", "seed", "method", "attempt", "outcome", "duration_s", "ticks", "distance_m",
-          "min_person_m", "contact_events", "missed_deadlines", "tipped", "bag", "bag_bytes", "wall_s", "error"]
+          "min_person_m", "contact_events", "pc_events", "ps_events", "missed_deadlines", "tipped", "bag", "bag_bytes",
+          "wall_s", "error"]
 
 
 def make_tasks(out_dir, suites, limit):
@@ -53,6 +54,31 @@ def make_tasks(out_dir, suites, limit):
             method = "expert" if suite != "E4" or i < EXPERT_IN_E4 else "baseline"
             tasks.append({"name": name, "suite": suite, "seed": seed, "scenario": path, "method": method})
     return tasks
+
+
+def summary_lines(rows):
+    """Per method and suite: first attempts reached, tip-overs, contacts, PC and PS events per
+    episode (the figures of README's collection table)."""
+    lines = []
+    first = {}
+    for r in rows:  # the first finished attempt of each scenario per method
+        if r["outcome"] in ("reached", "timeout", "tipped"):
+            first.setdefault((r["method"], r["name"]), r)
+    groups = {}
+    for (method, _), r in first.items():
+        groups.setdefault((method, r["suite"]), []).append(r)
+        groups.setdefault((method, "all"), []).append(r)
+    for (method, suite), rs in sorted(groups.items()):
+        n = len(rs)
+        ok = sum(r["outcome"] == "reached" for r in rs)
+
+        def mean(col):
+            vals = [float(r[col]) for r in rs if r.get(col) not in (None, "")]
+            return sum(vals) / len(vals) if vals else float("nan")
+        lines.append(f"{method:8s} {suite}: reached {ok}/{n} ({100.0 * ok / n:.1f}%), tipped "
+                     f"{sum(r['tipped'] == 'True' for r in rs)}, contact events {sum(int(r['contact_events'] or 0) for r in rs)}, "
+                     f"PC/episode {mean('pc_events'):.2f}, PS/episode {mean('ps_events'):.2f}")
+    return lines
 
 
 def read_index(path):
@@ -154,6 +180,12 @@ def main():
         queue.append(t)
     print(f"collect: {len(tasks)} scenarios, {len(tasks) - len(queue)} already done, {len(queue)} to run "
           f"with {args.workers} workers -> {out}", flush=True)
+    if rows and list(rows[0].keys()) != FIELDS:  # an index of an older version: same rows, new columns
+        with open(index_path + ".partial", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=FIELDS, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(rows)
+        os.replace(index_path + ".partial", index_path)
     new_file = not os.path.exists(index_path)
     index = open(index_path, "a", newline="")
     writer = csv.DictWriter(index, fieldnames=FIELDS, extrasaction="ignore")
@@ -253,6 +285,8 @@ def main():
     print(f"collect: {len(reached)} successful episodes of {len(tasks)} scenarios "
           f"(expert {by_method['expert']}, baseline {by_method['baseline']}); "
           f"this run: {time.time() - wall0:.0f} s wall; bags {size / 1e9:.2f} GB in {bag_dir}")
+    for line in summary_lines(rows):
+        print("collect: " + line)
     return 130 if stop["now"] else 0
 
 

@@ -21,6 +21,9 @@ RECORDED = ["/scan", "/odom", "/tf", "/tf_static", "/tracked_persons", "/global_
             "/global_plan/subgoal", "/cmd_vel", "/sim/state", "/sim/episode", "/clock", "/map"]
 MAP_DIR = os.path.join(REPO, "worlds", "maps")
 
+PC_RADIUS = 0.5  # m: personal contact (DESIGN section 6)
+PS_RADIUS = 1.2  # m: personal space
+
 
 def log(*args):
     print("worker:", *args, file=sys.stderr, flush=True)
@@ -117,8 +120,13 @@ class Worker:
                 "bag_bytes": size, "wall_s": round(time.time() - wall0, 2), **metrics}
 
     def _metrics(self, messages):
+        """Distance, closest person and the DESIGN section 6 person events (rising edges per
+        person of the robot-person centre distance falling below 0.5 m (PC) / 1.2 m (PS)),
+        from the true state; the referee of the evaluation scores bags the same way."""
         from deep_local_nav.msg import SimState
         distance, min_person, last, state = 0.0, math.inf, None, None
+        inside = {"pc": set(), "ps": set()}
+        events = {"pc": 0, "ps": 0}
         for _, topic, raw in messages:
             if topic != "/sim/state":
                 continue
@@ -129,12 +137,20 @@ class Worker:
                 distance += math.hypot(p.x - last[0], p.y - last[1])
             last = (p.x, p.y)
             for person in state.persons:
-                min_person = min(min_person, math.hypot(person.pose.position.x - p.x, person.pose.position.y - p.y))
+                d = math.hypot(person.pose.position.x - p.x, person.pose.position.y - p.y)
+                min_person = min(min_person, d)
+                for kind, radius in (("pc", PC_RADIUS), ("ps", PS_RADIUS)):
+                    if d < radius:
+                        if person.id not in inside[kind]:
+                            inside[kind].add(person.id)
+                            events[kind] += 1
+                    else:
+                        inside[kind].discard(person.id)
         if state is None:
             return {}
         return {"distance_m": round(distance, 3), "min_person_m": round(min_person, 3) if math.isfinite(min_person) else "",
                 "contact_events": state.contact_events, "missed_deadlines": state.missed_deadlines,
-                "tipped": bool(state.tipped)}
+                "tipped": bool(state.tipped), "pc_events": events["pc"], "ps_events": events["ps"]}
 
     def close(self):
         self.stack.close()

@@ -51,13 +51,15 @@ void DwaConfig::validate() const {
     throw ConfigError("dwa: goal_field_social_factor, goal_field_obstacle_factor, goal_field_max_person_speed must be >= 0");
   if (!nonNegativeFinite(grid_block_radius) || !nonNegativeFinite(unreachable_penalty))
     throw ConfigError("dwa: grid_block_radius and unreachable_penalty must be >= 0");
-  if (!nonNegativeFinite(person_radius) || !nonNegativeFinite(person_margin))
-    throw ConfigError("dwa: person_radius and person_margin must be >= 0");
+  if (!nonNegativeFinite(person_radius) || !nonNegativeFinite(person_margin) || !nonNegativeFinite(person_reject_time))
+    throw ConfigError("dwa: person_radius, person_margin and person_reject_time must be >= 0");
   if (!nonNegativeFinite(brake_speed) || !positiveFinite(recovery_w) || !positiveFinite(recovery_rotate_angle) ||
       !positiveFinite(backup_speed) || !positiveFinite(backup_distance))
     throw ConfigError("dwa: brake_speed >= 0; recovery_w, recovery_rotate_angle, backup_speed, backup_distance > 0");
   if (!nonNegativeFinite(stuck_timeout) || !nonNegativeFinite(stuck_distance) || !nonNegativeFinite(stuck_angle))
     throw ConfigError("dwa: stuck_timeout, stuck_distance and stuck_angle must be >= 0");
+  if (!nonNegativeFinite(progress_timeout) || !nonNegativeFinite(progress_distance))
+    throw ConfigError("dwa: progress_timeout and progress_distance must be >= 0");
   if (!nonNegativeFinite(twirling_weight) || !positiveFinite(max_rollout_rotation))
     throw ConfigError("dwa: twirling_weight must be >= 0, max_rollout_rotation > 0");
   if (!nonNegativeFinite(replan_interval) || !positiveFinite(replan_robot_radius))
@@ -70,6 +72,11 @@ DwaConfig DwaConfig::expert() {
   DwaConfig c;
   c.predict_people = true;
   c.sim_time = 3.0;
+  // constant velocity is wrong beyond a couple of seconds (people turn round on their
+  // loops): a hard clearance over the whole 3 s blocks crossings and chases the robot round
+  c.person_reject_time = 2.0;
+  c.progress_timeout = 15.0;
+  c.recovery_backup_first = true;
   return c;
 }
 
@@ -87,6 +94,7 @@ void DwaPlanner::reset() {
   last_replan_ = -1000000;
   anchor_set_ = false;
   anchor_ticks_ = 0;
+  progress_ticks_ = -1;
   running_ = Command::Mode::Normal;
   running_left_ = 0;
 }
@@ -96,6 +104,7 @@ void DwaPlanner::updatePath(const std::vector<planning::Point>& path) {
   for (size_t i = 0; same && i < path.size(); ++i) same = path[i].x == input_[i].x && path[i].y == input_[i].y;
   if (same) return;
   input_ = path;
+  progress_ticks_ = -1;  // a new goal (a re-plan keeps it: its remaining distance is comparable)
   setActivePath(path);
 }
 
@@ -370,10 +379,10 @@ double DwaPlanner::fieldValue(const std::vector<uint32_t>& field, double x, doub
 }
 
 bool DwaPlanner::poseCollides(const LayeredCostmap& cm, double x, double y, double c, double s) const {
+  const double pad = bare_ ? 0.0 : config_.footprint.padding;
   if (config_.footprint_model == FootprintModel::Circle)
-    return cm.circleInCollision(x, y, config_.circumscribed_radius + config_.footprint.padding);
-  return cm.rectangleInCollision(x, y, c, s, 0.5 * config_.footprint.length + config_.footprint.padding,
-                                 0.5 * config_.footprint.width + config_.footprint.padding);
+    return cm.circleInCollision(x, y, config_.circumscribed_radius + pad);
+  return cm.rectangleInCollision(x, y, c, s, 0.5 * config_.footprint.length + pad, 0.5 * config_.footprint.width + pad);
 }
 
 bool DwaPlanner::rotationFree(const LayeredCostmap& cm, const Pose2& robot, double dir, double angle,
@@ -424,21 +433,42 @@ Command DwaPlanner::recover(const Pose2& robot, double v, const planning::Point&
     }
     return cmd;
   };
-  // the local goal behind: backing up goes toward it
-  if (std::abs(err) > 2.0 && backupFree(cm, robot, config_.backup_distance, &cmd.trajectory)) return backUp();
-  for (const double dir : {first, -first}) {
-    if (rotationFree(cm, robot, dir, config_.recovery_rotate_angle, &cmd.trajectory)) {
-      cmd.mode = Command::Mode::Rotate;
-      cmd.w = dir * w;
-      if (persist) {
-        running_ = Command::Mode::Rotate;
-        running_dir_ = dir;
-        running_left_ = static_cast<int>(std::ceil(config_.recovery_rotate_angle / w / config_.control_period)) - 1;
+  // with the padded footprint; then, wedged within the padding (e.g. beside a mark the
+  // lidar cannot see to clear), with the bare one rather than stopping for good
+  for (const bool bare : {false, true}) {
+    if (bare && config_.footprint.padding <= 0.0) break;
+    bare_ = bare;
+    // the local goal behind: backing up goes toward it
+    if (std::abs(err) > 2.0 && backupFree(cm, robot, config_.backup_distance, &cmd.trajectory)) {
+      bare_ = false;
+      return backUp();
+    }
+    for (const double dir : {first, -first}) {
+      // expert: blocked on the local goal's side, backing up makes room to turn that way
+      // (turning away only to have the planner turn back again oscillates in place)
+      if (dir != first && config_.recovery_backup_first &&
+          backupFree(cm, robot, config_.backup_distance, &cmd.trajectory)) {
+        bare_ = false;
+        return backUp();
       }
-      return cmd;
+      if (rotationFree(cm, robot, dir, config_.recovery_rotate_angle, &cmd.trajectory)) {
+        bare_ = false;
+        cmd.mode = Command::Mode::Rotate;
+        cmd.w = dir * w;
+        if (persist) {
+          running_ = Command::Mode::Rotate;
+          running_dir_ = dir;
+          running_left_ = static_cast<int>(std::ceil(config_.recovery_rotate_angle / w / config_.control_period)) - 1;
+        }
+        return cmd;
+      }
+    }
+    if (backupFree(cm, robot, config_.backup_distance, &cmd.trajectory)) {
+      bare_ = false;
+      return backUp();
     }
   }
-  if (backupFree(cm, robot, config_.backup_distance, &cmd.trajectory)) return backUp();
+  bare_ = false;
   cmd.trajectory.assign(1, robot);
   cmd.mode = Command::Mode::Stop;
   return cmd;
@@ -542,8 +572,21 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
   } else {
     ++anchor_ticks_;
   }
-  if (config_.stuck_timeout > 0.0 && anchor_ticks_ * config_.control_period >= config_.stuck_timeout) {
+  bool no_progress = false;
+  if (config_.progress_timeout > 0.0) {
+    const planning::Point& cp = path_[closest];
+    const double remaining = arc_.back() - arc_[closest] + std::hypot(cp.x - robot.x, cp.y - robot.y);
+    if (progress_ticks_ < 0 || remaining < progress_best_ - config_.progress_distance) {
+      progress_best_ = remaining;
+      progress_ticks_ = 0;
+    } else {
+      no_progress = ++progress_ticks_ * config_.control_period >= config_.progress_timeout;
+    }
+  }
+  if (no_progress ||
+      (config_.stuck_timeout > 0.0 && anchor_ticks_ * config_.control_period >= config_.stuck_timeout)) {
     anchor_set_ = false;
+    progress_ticks_ = -1;
     // a new global path around what the lidar has seen (if allowed), and the recovery motions
     if (replanAllowed() && replan(robot, cm)) {
       cmd.replanned = true;
@@ -595,6 +638,9 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
     for (int k = 0; k < per_person; ++k)
       step_prepared_[a * per_person + k] = model.prepare(active_[a].person, predict ? (k + 1) * dt : 0.0);
   const double inv_amp = 1.0 / model.config().amplitude;
+  const int reject_steps = config_.person_reject_time > 0.0
+                               ? static_cast<int>(std::lround(config_.person_reject_time / dt))
+                               : steps;
 
   // ---- rollouts ----
   const double c0 = std::cos(robot.yaw), s0 = std::sin(robot.yaw);
@@ -645,7 +691,7 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
         for (size_t a = 0; a < active_.size(); ++a) {
           const ProxemicModel::Prepared& pp = step_prepared_[a * per_person + kk];
           const double dx = x - pp.x, dy = y - pp.y;
-          if (dx * dx + dy * dy < active_[a].threshold2) {
+          if (k <= reject_steps && dx * dx + dy * dy < active_[a].threshold2) {
             valid = false;
             break;
           }

@@ -528,6 +528,12 @@ TEST(Costmap, BadConfigAndInputsThrowTypedErrors) {
   dbad = DwaConfig{};
   dbad.v_samples = 0;
   EXPECT_THROW(DwaPlanner{dbad}, ConfigError);
+  dbad = DwaConfig{};
+  dbad.progress_timeout = -1.0;
+  EXPECT_THROW(DwaPlanner{dbad}, ConfigError);
+  dbad = DwaConfig{};
+  dbad.person_reject_time = NAN;
+  EXPECT_THROW(DwaPlanner{dbad}, ConfigError);
   EXPECT_NO_THROW(DwaPlanner{DwaConfig::expert()});
 }
 
@@ -803,6 +809,19 @@ TEST(Dwa, RecoveryWhenBoxedInNeverCommandsIntoObstacles) {
   EXPECT_EQ(stop.mode, Command::Mode::Stop);
   EXPECT_EQ(stop.v, 0.0);
   EXPECT_EQ(stop.w, 0.0);
+  // the sides and the front within the padding, but not the bare footprint, the back open:
+  // the padded checks all fail, so it backs out with the bare footprint instead of stopping
+  auto wedge = room(8.0, 8.0);
+  addBox(wedge, 4.37, 3.0, 4.6, 5.0);
+  addBox(wedge, 3.0, 4.30, 4.6, 4.5);
+  addBox(wedge, 3.0, 3.5, 4.6, 3.70);
+  LayeredCostmap cm4(CostmapConfig{}, wedge);
+  cm4.update(r, laserOf(r), castScan(wedge, laserOf(r), {}), {});
+  DwaPlanner dwa4;
+  const Command out = dwa4.compute(r, 0.0, 0.0, path, cm4, {});
+  EXPECT_EQ(out.valid, 0);
+  EXPECT_EQ(out.mode, Command::Mode::BackUp);
+  EXPECT_LT(out.v, 0.0);
   // moving when nothing is valid: brake
   const Command brake = dwa2.compute(r, 0.3, 0.0, path, cm2, {});
   EXPECT_EQ(brake.mode, Command::Mode::Brake);

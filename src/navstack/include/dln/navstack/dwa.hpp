@@ -40,19 +40,28 @@
 // In the privileged expert mode (predict_people = true) each person is predicted with
 // constant velocity and a pose at time t is scored against the people at t; a pose closer
 // than circumscribed_radius + person_radius + person_margin to a predicted person rejects
-// the rollout (if the person is already closer than that, closer than now minus 5 cm).
+// the rollout (if the person is already closer than that, closer than now minus 5 cm) at the
+// steps within person_reject_time (expert: 2 s; beyond that constant velocity is a poor guess
+// of people turning on their loops, and a hard clearance there blocks crossings and makes the
+// robot flee in circles; the social term still scores the whole horizon).
 //
 // Recovery, when no rollout is valid (one tick at a time): if |v| > brake_speed, command
 // (0, 0) (the base brakes at its acceleration limit); else, with the local goal more than
 // 2 rad off the heading (behind), back up if that is free; else rotate in place toward the
 // local goal (w = +-recovery_w) if the footprint is collision-free over the next
-// recovery_rotate_angle of rotation, else the same the other way; else back up at
-// -backup_speed if backup_distance behind is free; else stop (Mode::Stop).
+// recovery_rotate_angle of rotation, else (recovery_backup_first, expert) back up if that is
+// free, else the same rotation the other way; else back up at
+// -backup_speed if backup_distance behind is free; else the same with the unpadded footprint;
+// else stop (Mode::Stop).
 // No progress: when the robot has stayed within stuck_distance and stuck_angle of one pose
 // for stuck_timeout (counted in calls x control_period), it re-plans (below) and the same
 // choice (rotate / back up / stop) is made and kept until the rotation
 // (recovery_rotate_angle) or the back-up (backup_distance) is done, re-checked for
-// collisions every call (like move_base's oscillation recovery). Within goal_tolerance of the path's last point: (0, 0), goal_reached.
+// collisions every call (like move_base's oscillation recovery). With progress_timeout > 0
+// (expert), the same happens when the remaining distance (the active path's arc after the
+// closest point plus the distance to it) has not shrunk by progress_distance for
+// progress_timeout: circling or wedging keeps moving, so the pose watch alone misses it, and
+// the re-plan from the robot also recovers a path the robot has strayed far from. Within goal_tolerance of the path's last point: (0, 0), goal_reached.
 //
 // Re-planning (replan = true; what move_base's global planner on the layered costmap does):
 // when the local goal's wavefront cannot reach the robot within the window, or with a
@@ -116,15 +125,19 @@ struct DwaConfig {
   bool predict_people = false;
   double person_radius = 0.25;   // m
   double person_margin = 0.10;   // m
+  double person_reject_time = 0.0;  // s: the clearance rejects only this far ahead (0: the whole rollout)
   // recovery
   double brake_speed = 0.05;             // m/s
   double recovery_w = 0.6;               // rad/s
   double recovery_rotate_angle = 0.6;    // rad checked ahead of the rotation
   double backup_speed = 0.1;             // m/s
   double backup_distance = 0.3;          // m checked behind
+  bool recovery_backup_first = false;    // back up before rotating away from the local goal
   double stuck_timeout = 5.0;            // s without progress -> recovery (0: never)
   double stuck_distance = 0.10;          // m: moving farther than this is progress...
   double stuck_angle = 0.35;             // rad: ...and so is turning more than this
+  double progress_timeout = 0.0;         // s without getting progress_distance closer to the goal -> re-plan + recovery (0: never)
+  double progress_distance = 0.5;        // m along the active path (remaining arc + offset from it)
   // local replanning (move_base's global planner on the layered costmap)
   bool replan = true;                    // re-plan around lidar-seen obstacles when blocked or stuck
   double replan_interval = 2.0;          // s (calls x control_period) at least between two re-plans
@@ -207,6 +220,9 @@ class DwaPlanner {
   Pose2 anchor_;
   bool anchor_set_ = false;
   int anchor_ticks_ = 0;
+  double progress_best_ = 0.0;  // remaining distance when progress was last counted
+  int progress_ticks_ = -1;     // calls since it last shrank by progress_distance; -1: unset
+  bool bare_ = false;  // poseCollides without the footprint's padding (recovery's last resort)
   Command::Mode running_ = Command::Mode::Normal;  // Rotate or BackUp while one runs
   double running_dir_ = 0.0;
   int running_left_ = 0;                             // calls left
