@@ -40,8 +40,9 @@ def _arrow(ax, a, b, color):
                 arrowprops=dict(arrowstyle="-|>", color=color, lw=1.2, mutation_scale=13))
 
 
-def render_scenario(scn, out_path, dpi=110, show_route=True):
-    """Draws scenario `scn` (a dict in the scenario schema) to a PNG at out_path."""
+def render_scenario(scn, out_path, dpi=110, show_route=True, overlay=None, subtitle=None):
+    """Draws scenario `scn` (a dict in the scenario schema) to a PNG at out_path.
+    overlay(ax), if given, draws more (e.g. an episode's trajectory) before saving."""
     grid = generator.load_map(scn["map"])
     W, H = grid.width_m, grid.height_m
     ox, oy = grid.origin
@@ -141,9 +142,51 @@ def render_scenario(scn, out_path, dpi=110, show_route=True):
         Line2D([], [], marker="o", ls="-", color=WALK_COLORS[0], mec="black", ms=7,
                label="walking person + loop"),
     ]
+    if overlay is not None:
+        handles += overlay(ax) or []
+    if subtitle:
+        ax.set_title(ax.get_title() + "\n" + subtitle, fontsize=10)
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=6,
               fontsize=7.5, frameon=False, handletextpad=0.3, columnspacing=1.0)
     fig.tight_layout()
     fig.savefig(out_path, dpi=dpi)
     plt.close(fig)
     return out_path
+
+
+def episode_tracks(bag_path):
+    """(robot [N, 2], people {id: [M, 2]}, local plans [(t, [5, 2])]) of an episode bag, map frame
+    (true poses from sim/state; local plans from local_plan, when recorded)."""
+    import rosbag
+    robot, people, plans = [], {}, []
+    with rosbag.Bag(bag_path) as bag:
+        for topic, msg, _ in bag.read_messages(topics=["/sim/state", "/local_plan"]):
+            if topic == "/sim/state":
+                robot.append((msg.robot_pose.position.x, msg.robot_pose.position.y))
+                for p in msg.persons:
+                    people.setdefault(p.id, []).append((p.pose.position.x, p.pose.position.y))
+            elif msg.poses:
+                plans.append((msg.header.stamp.to_sec(),
+                              np.array([(q.pose.position.x, q.pose.position.y) for q in msg.poses])))
+    return np.array(robot).reshape(-1, 2), {k: np.array(v) for k, v in people.items()}, plans
+
+
+def render_episode(scn, bag_path, out_path, subtitle=None, dpi=110):
+    """The scenario with the episode's robot trajectory (blue, end marked), the people's
+    tracks (grey) and every 20th local plan L (green), from the episode's bag."""
+    robot, people, plans = episode_tracks(bag_path)
+
+    def overlay(ax):
+        for track in people.values():
+            ax.plot(track[:, 0], track[:, 1], "-", color="#555555", lw=0.8, alpha=0.6, zorder=10)
+        for _, pts in plans[::20]:
+            ax.plot(pts[:, 0], pts[:, 1], ".-", color="#2ca02c", lw=1.0, ms=3, alpha=0.9, zorder=11)
+        if len(robot):
+            ax.plot(robot[:, 0], robot[:, 1], "-", color="#0b3d91", lw=2.2, zorder=12)
+            ax.plot(robot[-1, 0], robot[-1, 1], "o", color="#d62728", ms=7, zorder=13)
+        out = [Line2D([], [], ls="-", color="#0b3d91", lw=2.2, label="robot (end: red)"),
+               Line2D([], [], ls="-", color="#555555", lw=0.8, label="people tracks")]
+        if plans:
+            out.append(Line2D([], [], ls="-", marker=".", color="#2ca02c", label="local plan L"))
+        return out
+    return render_scenario(scn, out_path, dpi=dpi, show_route=True, overlay=overlay, subtitle=subtitle)

@@ -9,7 +9,6 @@ if this process is killed).
 """
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -19,10 +18,14 @@ from roslaunchless import REPO, Stack, StackError  # noqa: E402
 
 RECORDED = ["/scan", "/odom", "/tf", "/tf_static", "/tracked_persons", "/global_plan", "/global_plan/sampled",
             "/global_plan/subgoal", "/cmd_vel", "/sim/state", "/sim/episode", "/clock", "/map"]
+DEEP_RECORDED = ["/local_plan", "/attention", "/deep_nav/markers"]
+DEEP_METHODS = ("proposed", "gc", "tc")
 MAP_DIR = os.path.join(REPO, "worlds", "maps")
 
-PC_RADIUS = 0.5  # m: personal contact (DESIGN section 6)
-PS_RADIUS = 1.2  # m: personal space
+def _decode(raw):
+    msg = raw[3]()
+    msg.deserialize(raw[1])
+    return msg
 
 
 def log(*args):
@@ -30,7 +33,11 @@ def log(*args):
 
 
 class Worker:
-    def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout):
+    def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
+                 lockstep=True):
+        """controller: navstack (serves the tasks' expert / baseline methods) or a deep
+        policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD)."""
+        self.controller = controller
         self.stack = Stack(log_dir)
         self.stack.start_master(use_sim_time=True)
         os.environ["ROS_MASTER_URI"] = self.stack.uri
@@ -38,9 +45,17 @@ class Worker:
         self.map_proc = self.stack.node("map_server", "map_server_node", {"map": os.path.join(MAP_DIR, first_map + ".yaml")})
         self.stack.node("sim", "sim_node", {
             "scenario": first_scenario, "map_dirs": MAP_DIR, "start_paused": "true", "on_episode_end": "pause",
-            "min_state_subscribers": 1, "lockstep_timeout": lockstep_timeout})
+            "min_state_subscribers": 1, "lockstep_timeout": lockstep_timeout, "lockstep": "true" if lockstep else "false"})
         self.stack.node("global_planner", "global_planner_node")
-        self.stack.node("navstack", "navstack_node", {"mode": "expert"})
+        if controller == "navstack":
+            self.stack.node("navstack", "navstack_node", {"mode": "expert"})
+        elif controller in DEEP_METHODS:
+            params = {"method": controller, "lockstep": "true" if lockstep else "false"}
+            if model_dir:
+                params["model_dir"] = model_dir
+            self.stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params)
+        else:
+            raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
         import rospy
         from geometry_msgs.msg import PoseStamped
         from deep_local_nav.msg import EpisodeEvent, PlannerStatus
@@ -50,7 +65,7 @@ class Worker:
         self.PoseStamped = PoseStamped
         self.EpisodeEvent = EpisodeEvent
         rospy.init_node("episode_worker", anonymous=True, disable_signals=True)
-        self.recorder = EpisodeRecorder(RECORDED)
+        self.recorder = EpisodeRecorder(RECORDED + (DEEP_RECORDED if controller in DEEP_METHODS else []))
         self.events = {}
         self.status = None
         # sim/episode is also recorded: one subscription per topic and process, so listen raw.
@@ -59,7 +74,8 @@ class Worker:
         self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
         rospy.wait_for_service("/sim/load_scenario", timeout=30.0)
         self.load = rospy.ServiceProxy("/sim/load_scenario", LoadScenario, persistent=True)
-        self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 30.0, "planner and navstack to subscribe the goal")
+        self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 60.0,
+                   f"the planner and {controller} to subscribe the goal")
         time.sleep(1.5)  # their other subscriptions connect asynchronously; a missed tick costs a deadline
 
     def _on_event_bytes(self, _msg_type, buff):
@@ -89,7 +105,8 @@ class Worker:
             scenario = yaml.safe_load(f)
         if scenario.get("map", "foyer") != self.map_name:
             raise StackError(f"scenario map {scenario.get('map')} != worker map {self.map_name}")
-        rospy.set_param("/navstack/mode", task["method"])
+        if self.controller == "navstack":
+            rospy.set_param("/navstack/mode", task["method"])
         goal = self.PoseStamped()
         goal.header.frame_id = "map"
         goal.pose.position.x, goal.pose.position.y = scenario["goal"][0], scenario["goal"][1]
@@ -114,43 +131,31 @@ class Worker:
         time.sleep(0.02)  # the command answering the last tick
         latched, messages = self.recorder.take(start, end + rospy.Duration(0.05))
         size = self.recorder.write(task["bag"], latched, messages)
-        metrics = self._metrics(messages)
+        metrics = self._metrics(latched, messages)
         return {"ok": True, "name": task["name"], "method": task["method"], "outcome": end_event.outcome,
                 "duration_s": round(end_event.duration, 2), "ticks": end_event.ticks, "bag": task["bag"],
                 "bag_bytes": size, "wall_s": round(time.time() - wall0, 2), **metrics}
 
-    def _metrics(self, messages):
-        """Distance, closest person and the DESIGN section 6 person events (rising edges per
-        person of the robot-person centre distance falling below 0.5 m (PC) / 1.2 m (PS)),
-        from the true state; the referee of the evaluation scores bags the same way."""
-        from deep_local_nav.msg import SimState
-        distance, min_person, last, state = 0.0, math.inf, None, None
-        inside = {"pc": set(), "ps": set()}
-        events = {"pc": 0, "ps": 0}
+    def _metrics(self, latched, messages):
+        """The referee's metrics (scripts/lib/referee.py) of the episode's messages, plus the
+        simulator's contact count."""
+        import referee
+        decoded = []
+        last_state = None
+        for topic, (_, raw) in latched.items():
+            if topic in referee.TOPICS:
+                decoded.append((topic, _decode(raw)))
         for _, topic, raw in messages:
-            if topic != "/sim/state":
-                continue
-            state = SimState()
-            state.deserialize(raw[1])
-            p = state.robot_pose.position
-            if last is not None:
-                distance += math.hypot(p.x - last[0], p.y - last[1])
-            last = (p.x, p.y)
-            for person in state.persons:
-                d = math.hypot(person.pose.position.x - p.x, person.pose.position.y - p.y)
-                min_person = min(min_person, d)
-                for kind, radius in (("pc", PC_RADIUS), ("ps", PS_RADIUS)):
-                    if d < radius:
-                        if person.id not in inside[kind]:
-                            inside[kind].add(person.id)
-                            events[kind] += 1
-                    else:
-                        inside[kind].discard(person.id)
-        if state is None:
+            if topic in referee.TOPICS:
+                msg = _decode(raw)
+                decoded.append((topic, msg))
+                if topic == "/sim/state":
+                    last_state = msg
+        if last_state is None:
             return {}
-        return {"distance_m": round(distance, 3), "min_person_m": round(min_person, 3) if math.isfinite(min_person) else "",
-                "contact_events": state.contact_events, "missed_deadlines": state.missed_deadlines,
-                "tipped": bool(state.tipped), "pc_events": events["pc"], "ps_events": events["ps"]}
+        m = referee.score_messages(decoded)
+        m["contact_events"] = last_state.contact_events
+        return m
 
     def close(self):
         self.stack.close()
@@ -163,11 +168,14 @@ def main():
     parser.add_argument("--map", default="foyer")
     parser.add_argument("--episode-timeout", type=float, default=120.0)
     parser.add_argument("--lockstep-timeout", type=float, default=2.0)
+    parser.add_argument("--controller", default="navstack", help="navstack, proposed, gc or tc")
+    parser.add_argument("--model-dir", default=None)
     args = parser.parse_args()
     out = sys.stdout
     sys.stdout = sys.stderr  # keep the protocol channel clean of stray prints
     try:
-        worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout)
+        worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout, args.controller,
+                        args.model_dir)
     except Exception as err:  # noqa: BLE001 - reported to the parent as one line
         out.write(json.dumps({"ready": False, "error": str(err)}) + "\n")
         out.flush()

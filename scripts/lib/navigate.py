@@ -1,8 +1,10 @@
-"""scripts/navigate: runs one scenario through the ROS stack headless and reports it.
+"""scripts/navigate: runs one scenario through the whole ROS stack and reports the paper's metrics.
 
-Until the global planner and the learned controllers land (issues 3-6), the only
-controller is `wander`, the simulator's trivial reactive controller: it shows the world,
-the lockstep loop and the recording working end to end, not navigation.
+It starts a ROS master on a free 127.0.0.1 port and every node as a plain process (the
+collection/evaluation worker of scripts/lib/episode_worker.py, in-process): map server,
+sim, global planner and the controller (deep_nav_node with the shipped policy, or
+navstack_node), records the episode's bag, then scores it (scripts/lib/referee.py) and draws
+the trajectory. Every process it started is reaped on success, failure and Ctrl-C.
 """
 import argparse
 import math
@@ -11,105 +13,151 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from roslaunchless import BIN, REPO, Stack, StackError  # noqa: E402
+from roslaunchless import BIN, REPO, StackError  # noqa: E402
 
-TOPICS = ["/clock", "/scan", "/odom", "/tf", "/tf_static", "/tracked_persons", "/sim/state", "/cmd_vel", "/map"]
+METHODS = ("proposed", "gc", "tc", "navstack", "expert")
+DEFAULT_SCENARIO = os.path.join(REPO, "worlds", "scenarios", "foyer_default.yaml")
 
 
-def parse_args():
+def parse_args(argv=None):
     p = argparse.ArgumentParser(prog="scripts/navigate", description=__doc__.splitlines()[0])
-    p.add_argument("--scenario", default=os.path.join(REPO, "worlds", "scenarios", "foyer_default.yaml"),
-                   help="scenario YAML (default: worlds/scenarios/foyer_default.yaml)")
-    p.add_argument("--method", default="wander", choices=["wander"],
-                   help="controller (only 'wander' exists until the planner and models land)")
-    p.add_argument("--out", default=None, help="output folder (default: results/navigate/<scenario name>)")
+    p.add_argument("--scenario", default=None, help="scenario YAML (default: worlds/scenarios/foyer_default.yaml)")
+    p.add_argument("--suite", default=None, help="run a test scenario of this suite (E4-E7) instead")
+    p.add_argument("--index", type=int, default=0, help="which scenario of --suite's test split (default 0)")
+    p.add_argument("--method", default="proposed", choices=METHODS,
+                   help="controller: proposed (default), gc, tc (shipped policies), navstack (the Nav. Stack "
+                        "baseline) or expert (the privileged demonstrator)")
+    p.add_argument("--model-dir", default=None, help="policy folder (default models/METHOD)")
+    p.add_argument("--out", default=None, help="output folder (default results/navigate/SCENARIO_METHOD)")
     p.add_argument("--realtime", action="store_true", help="free-running at wall-clock speed instead of lockstep")
-    p.add_argument("--no-record", action="store_true", help="do not write a bag")
-    return p.parse_args()
+    p.add_argument("--no-record", action="store_true", help="do not keep the bag (it is still scored)")
+    p.add_argument("--gui", action="store_true", help="also start rviz (scripts/rviz/deep_local_nav.rviz); "
+                   "best with --realtime")
+    return p.parse_args(argv)
 
 
-def summarize(bag_path):
-    import rosbag
-    ticks = 0
-    distance = 0.0
-    last = None
-    min_person = math.inf
-    state = None
-    with rosbag.Bag(bag_path) as bag:
-        for _, msg, _ in bag.read_messages(topics=["/sim/state"]):
-            ticks += 1
-            p = msg.robot_pose.position
-            if last is not None:
-                distance += math.hypot(p.x - last[0], p.y - last[1])
-            last = (p.x, p.y)
-            for person in msg.persons:
-                min_person = min(min_person, math.hypot(person.pose.position.x - p.x, person.pose.position.y - p.y))
-            state = msg
-    return ticks, distance, min_person, state
+def fail(msg):
+    print(f"navigate: error: {msg}", file=sys.stderr, flush=True)
+    return 1
 
 
-def main():
-    args = parse_args()
-    scenario = os.path.abspath(args.scenario)
-    check = os.path.join(BIN, "scenario_check")
+def resolve_scenario(args):
+    if args.suite:
+        sys.path.insert(0, REPO)
+        from worlds import generator
+        try:
+            seeds = generator.suite_seeds(args.suite, "test")
+        except (KeyError, ValueError) as e:
+            raise ValueError(f"--suite {args.suite}: {e}")
+        if not 0 <= args.index < len(seeds):
+            raise ValueError(f"--index {args.index}: suite {args.suite} has {len(seeds)} test scenarios")
+        name = generator.scenario_name(args.suite, "test", args.index)
+        path = os.path.join(REPO, "worlds", "generated", f"{args.suite}_test", name + ".yaml")
+        if not os.path.exists(path):
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            generator.write_scenario(generator.generate(args.suite, seeds[args.index], name=name), path)
+        return path
+    return os.path.abspath(args.scenario or DEFAULT_SCENARIO)
+
+
+def main(argv=None):
+    args = parse_args(argv)
     import subprocess
-    result = subprocess.run([check, "--map-dir", os.path.join(REPO, "worlds", "maps"), scenario],
-                            capture_output=True, text=True)
-    if result.returncode != 0:
-        print(f"navigate: {(result.stderr or result.stdout).strip()}", file=sys.stderr)
-        return 1
-    name = os.path.splitext(os.path.basename(scenario))[0]
-    out = os.path.abspath(args.out or os.path.join(REPO, "results", "navigate", name))
-    os.makedirs(out, exist_ok=True)
-    bag_path = os.path.join(out, f"{name}.bag")
-    stack = Stack(os.path.join(out, "logs"))
-    started = time.time()
+    import yaml
     try:
-        stack.start_master(use_sim_time=True)
-        print(f"navigate: ROS master on {stack.uri}; scenario {scenario}; method {args.method}")
-        stack.node("map_server", "map_server_node", {"map": os.path.join(REPO, "worlds", "maps", "foyer.yaml")})
-        if not args.no_record:
-            if os.path.exists(bag_path):
-                os.remove(bag_path)
-            stack.start("rosbag", ["rosbag", "record", "-O", bag_path, "--lz4", *TOPICS])
-        # In lockstep the sim waits until the recorder is connected, so the bag holds every tick.
-        sim = stack.node("sim", "sim_node", {"scenario": scenario, "map_dirs": os.path.join(REPO, "worlds", "maps"),
-                                             "on_episode_end": "exit",
-                                             "min_state_subscribers": 0 if args.no_record else 1,
-                                             "lockstep": "false" if args.realtime else "true"})
-        stack.node("controller", "trivial_controller_node", {"v": 0.4})
-        last_report = time.time()
-        while sim.poll() is None:
-            for pname, proc, _ in stack.procs:
-                if pname not in ("sim", "rosbag") and proc.poll() is not None:
-                    raise StackError(f"{pname} exited with status {proc.returncode}: {stack.last_line(pname)}")
-            if time.time() - last_report > 5:
-                print(f"navigate: running ({time.time() - started:.0f} s wall)", flush=True)
-                last_report = time.time()
-            time.sleep(0.1)
-        if sim.returncode != 0:
-            raise StackError(f"sim_node failed: {stack.last_line('sim')}")
-        print(f"navigate: {stack.last_line('sim')}")
-    except StackError as err:
-        print(f"navigate: {err}", file=sys.stderr)
-        return 1
+        scenario = resolve_scenario(args)
+    except ValueError as e:
+        return fail(str(e))
+    check = subprocess.run([os.path.join(BIN, "scenario_check"), "--map-dir", os.path.join(REPO, "worlds", "maps"),
+                            scenario], capture_output=True, text=True)
+    if check.returncode != 0:
+        return fail((check.stderr or check.stdout).strip())
+    deep = args.method in ("proposed", "gc", "tc")
+    if deep:  # fail fast, before any process starts
+        sys.path.insert(0, REPO)
+        from models import policy as P
+        try:
+            _, card = P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method)
+        except P.ModelError as e:
+            return fail(str(e))
+    with open(scenario) as f:
+        scn = yaml.safe_load(f)
+    name = os.path.splitext(os.path.basename(scenario))[0]
+    out = os.path.abspath(args.out or os.path.join(REPO, "results", "navigate", f"{name}_{args.method}"))
+    os.makedirs(out, exist_ok=True)
+    bag = os.path.join(out, f"{name}_{args.method}.bag")
+    from episode_worker import Worker
+    started = time.time()
+    worker = None
+    try:  # the worker's Stack reaps every process it started at exit, on SIGINT and SIGTERM too
+        controller = "navstack" if args.method in ("navstack", "expert") else args.method
+        worker = Worker(os.path.join(out, "logs"), scenario, scn.get("map", "foyer"), 2.0, controller,
+                        args.model_dir, lockstep=not args.realtime)
+        print(f"navigate: ROS master on {worker.stack.uri}; scenario {scenario}; method {args.method}"
+              + (f" ({card['parameters']} parameters, trained on {card.get('training', {}).get('samples', '?')} "
+                 f"samples)" if deep else "") + (", real time" if args.realtime else ", lockstep"), flush=True)
+        if args.gui:
+            worker.stack.start("rviz", ["rviz", "-d", os.path.join(REPO, "scripts", "rviz", "deep_local_nav.rviz")])
+        progress = Progress()
+        worker.recorder.listen("/sim/state", progress.on_state)
+        task = {"name": name, "scenario": scenario, "method": "baseline" if args.method == "navstack" else args.method,
+                "bag": bag}
+        limit = float(scn.get("time_limit", 90.0))
+        result = worker.run(task, episode_timeout=limit * (1.5 if args.realtime else 1.0) + 120.0)
+        if not result.get("ok"):
+            return fail(result.get("error", "episode failed"))
+    except StackError as e:
+        return fail(str(e))
+    except KeyboardInterrupt:
+        print("navigate: interrupted; stopping every process", file=sys.stderr, flush=True)
+        return 130
     finally:
-        stack.close()
+        if worker is not None:
+            worker.close()
     wall = time.time() - started
+    print(f"navigate: episode {result['outcome']} after {result['duration_s']:.1f} s simulated "
+          f"({result['ticks']} ticks) in {wall:.1f} s wall, missed deadlines {result.get('missed_deadlines', 0)}")
+    print("navigate: metrics: " + ", ".join([
+        f"reached {'yes' if result.get('reached') else 'no'}",
+        f"failure (tipped) {'yes' if result.get('tipped') else 'no'}",
+        f"running time {result['duration_s']:.1f} s",
+        f"distance {result.get('distance_m', 0):.2f} m",
+        f"linear vel {result.get('linear_vel_mps', 0):.3f} m/s",
+        f"C {result.get('c_events', 0)}", f"PC {result.get('pc_events', 0)}", f"PS {result.get('ps_events', 0)}",
+        f"closest person {result['min_person_m']:.2f} m" if result.get("min_person_m") not in (None, "") else
+        "no person",
+        f"path/plan {result['path_ratio']:.2f}" if result.get("path_ratio") not in (None, "") else "no plan"]))
+    png = os.path.join(out, f"{name}_{args.method}.png")
+    sys.path.insert(0, REPO)
+    from worlds import render
+    render.render_episode(scn, bag, png, subtitle=f"{args.method}: {result['outcome']} in {result['duration_s']:.1f} s, "
+                                                  f"{result.get('distance_m', 0):.1f} m")
+    print(f"navigate: trajectory {png}")
     if args.no_record:
-        print(f"navigate: done in {wall:.1f} s wall (no bag)")
-        return 0
-    ticks, distance, min_person, state = summarize(bag_path)
-    if state is None:
-        print(f"navigate: the bag {bag_path} holds no sim/state messages", file=sys.stderr)
-        return 1
-    goal_dist = math.hypot(state.goal.x - state.robot_pose.position.x, state.goal.y - state.robot_pose.position.y)
-    print(f"navigate: {ticks} ticks recorded ({state.tick * 0.1:.1f} s simulated) in {wall:.1f} s wall")
-    print(f"navigate: distance travelled {distance:.2f} m, final distance to goal {goal_dist:.2f} m, "
-          f"contact events {state.contact_events}, tipped {'yes' if state.tipped else 'no'}, "
-          f"closest person {min_person:.2f} m, missed deadlines {state.missed_deadlines}")
-    print(f"navigate: bag {bag_path} ({os.path.getsize(bag_path) / 1e6:.1f} MB)")
+        os.remove(bag)
+        print("navigate: bag not kept (--no-record)")
+    else:
+        print(f"navigate: bag {bag} ({os.path.getsize(bag) / 1e6:.1f} MB)")
     return 0
+
+
+class Progress:
+    """One line every 5 s of wall time while the episode runs."""
+
+    def __init__(self):
+        self.last = time.time()
+        from deep_local_nav.msg import SimState
+        self.SimState = SimState
+
+    def on_state(self, _type, buff):
+        if time.time() - self.last < 5.0:
+            return
+        self.last = time.time()
+        s = self.SimState()
+        s.deserialize(buff)
+        p = s.robot_pose.position
+        print(f"navigate: t {s.tick * 0.1:5.1f} s, {math.hypot(s.goal.x - p.x, s.goal.y - p.y):5.2f} m to the goal, "
+              f"v {s.robot_twist.linear.x:+.2f} m/s", flush=True)
 
 
 if __name__ == "__main__":

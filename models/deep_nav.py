@@ -1,0 +1,148 @@
+"""The deep navigation controller without ROS: raw inputs -> features -> policy -> a safe command.
+
+``nodes/deep_nav_node`` translates messages into the plain values taken here; the inputs
+are built by ``models.features`` exactly as the dataset builder builds them, and the
+policy is a TorchScript file with its card (``models.policy``). Safety lives here, so it is
+tested without ROS:
+
+- commands are clamped to |v| <= max_v, |w| <= max_w (non-finite network output: stop);
+- any input older than ``max_input_age`` (scan, odometry, G or sub-goal; people too when a
+  tracker has reported before) gives (0, 0), with the reason;
+- within ``goal_tolerance`` of the goal: (0, 0), reason ``goal``;
+- lidar NaN (dropout) and +inf (no return) read as the clip range, -inf (too close) as 0,
+  in ``features.lidar_input``.
+"""
+import dataclasses
+import math
+import os
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from models import features as F
+from models import policy as P
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@dataclasses.dataclass
+class SafetyConfig:
+    max_v: float = 0.6            # m/s
+    max_w: float = 1.2            # rad/s
+    max_input_age: float = 0.5    # s: older inputs stop the robot
+    goal_tolerance: float = 0.4   # m: stop this close to the goal (the simulator counts 0.5 m as reached)
+
+
+@dataclasses.dataclass
+class Scan:
+    ranges: Sequence[float]
+    angle_min: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+    stamp: float
+
+
+@dataclasses.dataclass
+class Decision:
+    v: float
+    w: float
+    reason: str                               # "ok", "goal", "stale ...", "no ...", "non-finite output"
+    local_plan: Optional[np.ndarray] = None   # [5, 4] robot frame at the tick (proposed only)
+    attention: Optional[dict] = None          # a_g a_r a_h a_o b_l b_r b_g (proposed only)
+
+    @property
+    def moving(self) -> bool:
+        return self.v != 0.0 or self.w != 0.0
+
+
+def default_model_dir(method: str) -> str:
+    return os.path.join(REPO, "models", method)
+
+
+class DeepNavigator:
+    """One policy (proposed, gc or tc) and the state it needs: the people history."""
+
+    def __init__(self, method: str, model_dir: Optional[str] = None, safety: SafetyConfig = None,
+                 threads: int = 1):
+        import torch
+        if method not in P.METHODS:
+            raise P.ModelError(f"unknown method {method!r} (expected one of {', '.join(P.METHODS)})")
+        self.method = method
+        self.model_dir = model_dir or default_model_dir(method)
+        self.spec = F.FeatureSpec()
+        self.safety = safety or SafetyConfig()
+        torch.set_num_threads(max(1, threads))
+        self._torch = torch
+        self.module, self.card = P.load_policy(self.model_dir, self.spec, method=method)
+        self.people = F.PeopleHistory(self.spec)
+        self.people_seen = False
+        self.outside_beams = None  # model beams outside the sensor's field of view (warn once)
+
+    def reset(self):
+        """A new episode or goal: forget the people."""
+        self.people.reset()
+        self.people_seen = False
+
+    def update_people(self, stamp: float, people_odom: Sequence[Tuple[int, float, float]]):
+        """A tracker message: (id, x, y) per person in the odom frame."""
+        self.people.update(stamp, people_odom)
+        self.people_seen = True
+
+    def _stale(self, now, stamps):
+        for name, stamp in stamps:
+            if stamp is None:
+                return f"no {name}"
+            age = now - stamp
+            if age > self.safety.max_input_age:
+                return f"stale {name} ({age:.2f} s old)"
+        return None
+
+    def decide(self, now: float, scan: Scan, odom_vw: Tuple[float, float], odom_stamp: float,
+               robot_map: Tuple[float, float, float], robot_odom: Tuple[float, float, float],
+               plan_map: Optional[np.ndarray], plan_stamp: Optional[float], goal_map: Optional[Tuple[float, float]],
+               subgoal_map: Optional[Tuple[float, float, float]] = None, subgoal_stamp: Optional[float] = None
+               ) -> Decision:
+        """The command for the tick of `scan` (all poses as (x, y, yaw); `plan_map` G [10, 2]
+        in map; `subgoal_map` (x, y, yaw) for gc)."""
+        stamps = [("scan", scan.stamp), ("odometry", odom_stamp), ("plan", plan_stamp)]
+        if self.method == "gc":
+            stamps.append(("sub-goal", subgoal_stamp))
+        if self.people_seen:
+            stamps.append(("people", self.people.last_stamp))
+        stale = self._stale(now, stamps)
+        if stale:
+            return Decision(0.0, 0.0, stale)
+        if plan_map is None or len(plan_map) == 0:
+            return Decision(0.0, 0.0, "no plan")
+        if goal_map is not None and math.hypot(goal_map[0] - robot_map[0], goal_map[1] - robot_map[1]) \
+                <= self.safety.goal_tolerance:
+            return Decision(0.0, 0.0, "goal")
+        ranges, outside = F.lidar_input(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min,
+                                        scan.range_max, self.spec, return_outside=True)
+        self.outside_beams = outside
+        arrays = {"ranges": ranges[None]}
+        if self.method in ("proposed", "tc"):
+            arrays["plan"] = F.plan_input(np.asarray(plan_map, dtype=np.float64), robot_map, self.spec)[None]
+        if self.method == "gc":
+            if subgoal_map is None:
+                return Decision(0.0, 0.0, "no sub-goal")
+            arrays["subgoal"] = F.subgoal_input(subgoal_map[:2], robot_map, subgoal_map[2])[None]
+        if self.method == "proposed":
+            arrays["odom"] = F.odom_input(*odom_vw)[None]
+            people, mask = self.people.features(robot_odom, scan.stamp)
+            arrays["people"], arrays["people_mask"] = people[None], mask[None]
+        with self._torch.no_grad():
+            out = self.module(*P.input_tensors(self.method, arrays))
+        cmd = out[0][0].numpy().astype(np.float64)
+        if not np.all(np.isfinite(cmd)):
+            return Decision(0.0, 0.0, "non-finite output")
+        v = float(np.clip(cmd[0], -self.safety.max_v, self.safety.max_v))
+        w = float(np.clip(cmd[1], -self.safety.max_w, self.safety.max_w))
+        decision = Decision(v, w, "ok")
+        if self.method == "proposed":
+            decision.local_plan = out[1][0].numpy().astype(np.float64)
+            a, b = out[2][0].numpy(), out[3][0].numpy()
+            decision.attention = {"a_g": float(a[0]), "a_r": float(a[1]), "a_h": float(a[2]), "a_o": float(a[3]),
+                                  "b_l": float(b[0]), "b_r": float(b[1]), "b_g": float(b[2])}
+        return decision
