@@ -1,0 +1,63 @@
+"""scripts/navigate on bad input: one line, exit 1, fast, and no process left behind."""
+import json
+import os
+import shutil
+import subprocess
+import time
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+NAVIGATE = os.path.join(REPO, "scripts", "lib", "navigate.py")
+NODES = ("rosmaster", "sim_node", "map_server_node", "global_planner_node", "navstack_node", "deep_nav_node")
+
+
+def ros_processes():
+    out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout.splitlines()[1:]
+    return {int(line.split(None, 1)[0]) for line in out if any(n in line for n in NODES)}
+
+
+def run(args, tmp_path):
+    before = ros_processes()
+    t0 = time.time()
+    r = subprocess.run(["/usr/bin/python3", NAVIGATE, "--out", str(tmp_path / "out"), *args],
+                       capture_output=True, text=True, timeout=60)
+    took = time.time() - t0
+    time.sleep(0.2)
+    assert ros_processes() - before == set(), "navigate left ROS processes behind"
+    return r, took
+
+
+def test_bad_scenario_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    text = open(os.path.join(REPO, "worlds", "scenarios", "foyer_default.yaml")).read()
+    bad.write_text(text + "colour: blue\n")
+    r, took = run(["--scenario", str(bad)], tmp_path)
+    assert r.returncode == 1 and took < 10
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("navigate: error: ") and "colour" in lines[0] and str(bad) in lines[0]
+    r, _ = run(["--scenario", str(tmp_path / "missing.yaml")], tmp_path)
+    assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1 and "missing.yaml" in r.stderr
+
+
+@pytest.mark.parametrize("method", ["proposed", "gc"])
+def test_bad_model_one_line(tmp_path, method):
+    r, took = run(["--method", method, "--model-dir", str(tmp_path / "nowhere")], tmp_path)
+    assert r.returncode == 1 and took < 15
+    assert r.stderr.strip() == f"navigate: error: {tmp_path / 'nowhere'}: no such model folder"
+    # a model card for other inputs
+    shipped = os.path.join(REPO, "models", method)
+    bad = tmp_path / "bad_model"
+    shutil.copytree(shipped, bad)
+    card = json.load(open(bad / "card.json"))
+    card["feature_spec"]["max_people"] = 4
+    json.dump(card, open(bad / "card.json", "w"))
+    r, _ = run(["--method", method, "--model-dir", str(bad)], tmp_path)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 1 and len(lines) == 1 and "max_people: model 4 vs features 10" in lines[0]
+
+
+def test_bad_suite_index(tmp_path):
+    r, _ = run(["--suite", "E5", "--index", "100"], tmp_path)
+    assert r.returncode == 1 and r.stderr.strip() == "navigate: error: --index 100: suite E5 has 100 test scenarios"
