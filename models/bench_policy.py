@@ -1,5 +1,5 @@
 """scripts/bench policy: per-call latency of the exported policies (TorchScript, batch 1, CPU,
-one thread), as the navigation node runs them.
+one thread), frozen (torch.jit.freeze) as the navigation node runs them.
 
 Inputs are the real recorded samples of test/pytest/data/policy_samples.npz, cycled, so the
 timing sees real values (people present or not). Prints, per method, METHOD_p50_ms and
@@ -34,7 +34,7 @@ def main(argv=None):
     n = len(data["ranges"])
     for method in args.methods.split(","):
         try:
-            module, card = P.load_policy(os.path.join(args.models, method), method=method)
+            module, card = P.load_policy(os.path.join(args.models, method), method=method, frozen=True)
         except P.ModelError as e:
             print(f"bench policy: error: {e}", file=sys.stderr)
             return 1

@@ -74,7 +74,7 @@ class DeepNavigator:
         self.safety = safety or SafetyConfig()
         torch.set_num_threads(max(1, threads))
         self._torch = torch
-        self.module, self.card = P.load_policy(self.model_dir, self.spec, method=method)
+        self.module, self.card = P.load_policy(self.model_dir, self.spec, method=method, frozen=True)
         self.people = F.PeopleHistory(self.spec)
         self.people_seen = False
         self.outside_beams = None  # model beams outside the sensor's field of view (warn once)

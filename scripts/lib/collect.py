@@ -36,7 +36,7 @@ FIELDS = ["name", "suite", "seed", "method", "attempt", "outcome", "duration_s",
           "wall_s", "error"]
 
 
-def make_tasks(out_dir, suites, limit):
+def make_tasks(out_dir, suites, limit, force_method=None):
     sys.path.insert(0, REPO)
     from worlds import generator
     scen_dir = os.path.join(out_dir, "scenarios")
@@ -51,7 +51,7 @@ def make_tasks(out_dir, suites, limit):
             path = os.path.join(scen_dir, name + ".yaml")
             if not os.path.exists(path):  # generating is deterministic; files are a cache
                 generator.write_scenario(generator.generate(suite, seed, name=name), path)
-            method = "expert" if suite != "E4" or i < EXPERT_IN_E4 else "baseline"
+            method = force_method or ("expert" if suite != "E4" or i < EXPERT_IN_E4 else "baseline")
             tasks.append({"name": name, "suite": suite, "seed": seed, "scenario": path, "method": method})
     return tasks
 
@@ -156,6 +156,8 @@ def main():
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--suites", default=",".join(SUITES))
     p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
+    p.add_argument("--method", default="split", choices=["split", "expert", "baseline"],
+                   help="split: the paper's mix (default); expert / baseline: one controller for every scenario")
     p.add_argument("--episode-timeout", type=float, default=120.0, help="wall seconds before a worker counts as hung")
     args = p.parse_args()
     from tqdm import tqdm
@@ -165,7 +167,8 @@ def main():
     os.makedirs(bag_dir, exist_ok=True)
     index_path = os.path.join(out, "index.csv")
     rows = read_index(index_path)
-    tasks = make_tasks(out, [s.strip() for s in args.suites.split(",") if s.strip()], args.limit)
+    tasks = make_tasks(out, [s.strip() for s in args.suites.split(",") if s.strip()], args.limit,
+                       None if args.method == "split" else args.method)
     done = done_names(rows)
     attempts = {}
     for r in rows:

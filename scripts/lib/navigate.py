@@ -33,6 +33,17 @@ def parse_args(argv=None):
     p.add_argument("--no-record", action="store_true", help="do not keep the bag (it is still scored)")
     p.add_argument("--gui", action="store_true", help="also start rviz (scripts/rviz/deep_local_nav.rviz); "
                    "best with --realtime")
+    r = p.add_argument_group("real robot (--robot): map server, planner and controller only, wall time")
+    r.add_argument("--robot", action="store_true", help="run against a robot's topics instead of the simulator")
+    r.add_argument("--map", default=os.path.join(REPO, "worlds", "maps", "foyer.yaml"), help="map_server YAML")
+    r.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal in the map frame (else from rviz)")
+    r.add_argument("--remap", action="append", default=[], metavar="FROM:=TO",
+                   help="topic remapping for every node started, e.g. scan:=/front/scan (repeatable)")
+    r.add_argument("--people-poses", default=None, metavar="TOPIC",
+                   help="start people_adapter_node on this geometry_msgs/PoseArray topic")
+    r.add_argument("--own-master", action="store_true", help="start a private master on 127.0.0.1 "
+                   "(bag replays, tests) instead of using ROS_MASTER_URI")
+    r.add_argument("--duration", type=float, default=0.0, help="stop after this many wall seconds (0: Ctrl-C)")
     return p.parse_args(argv)
 
 
@@ -60,8 +71,85 @@ def resolve_scenario(args):
     return os.path.abspath(args.scenario or DEFAULT_SCENARIO)
 
 
+def run_robot(args):
+    """--robot: the navigation nodes against external topics in wall time, until Ctrl-C."""
+    import socket
+    import urllib.parse
+    from roslaunchless import Stack
+    if not os.path.exists(args.map):
+        return fail(f"{args.map}: no such map file")
+    remaps = {}
+    for item in args.remap:
+        src, sep, dst = item.partition(":=")
+        if not sep or not src or not dst:
+            return fail(f"--remap {item}: expected FROM:=TO")
+        remaps[src] = dst
+    deep = args.method in ("proposed", "gc", "tc")
+    if args.method == "expert":
+        return fail("--robot: the expert needs the simulator's ground truth; use proposed, gc, tc or navstack")
+    if deep:
+        sys.path.insert(0, REPO)
+        from models import policy as P
+        try:
+            P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method)
+        except P.ModelError as e:
+            return fail(str(e))
+    out = os.path.abspath(args.out or os.path.join(REPO, "results", "robot"))
+    stack = Stack(os.path.join(out, "logs"))
+    try:
+        if args.own_master:
+            stack.start_master(use_sim_time=False)
+        else:
+            uri = os.environ.get("ROS_MASTER_URI", "")
+            u = urllib.parse.urlparse(uri)
+            try:
+                socket.create_connection((u.hostname, u.port), timeout=2.0).close()
+            except (OSError, TypeError, ValueError):
+                return fail(f"no ROS master at ROS_MASTER_URI={uri!r} (start the robot's, or use --own-master)")
+            stack.uri = uri
+            stack.env["ROS_MASTER_URI"] = uri
+        print(f"navigate: robot mode on {stack.uri}; map {args.map}; method {args.method}"
+              + (f"; remaps {' '.join(args.remap)}" if args.remap else ""), flush=True)
+        stack.node("map_server", "map_server_node", {"map": args.map}, remaps)
+        stack.node("global_planner", "global_planner_node", {}, remaps)
+        if deep:
+            params = {"method": args.method, "lockstep": "false"}
+            if args.model_dir:
+                params["model_dir"] = args.model_dir
+            stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params, remaps)
+        else:
+            stack.node("navstack", "navstack_node", {"mode": "baseline"}, remaps)
+        if args.people_poses:
+            stack.node("people_adapter", os.path.join(REPO, "nodes", "people_adapter_node"),
+                       {"input_type": "pose_array"}, dict(remaps, people_poses=args.people_poses))
+        if args.gui:
+            stack.start("rviz", ["rviz", "-d", os.path.join(REPO, "scripts", "rviz", "deep_local_nav.rviz")])
+        if args.goal:
+            stack.start("goal", ["rostopic", "pub", "-1", "move_base_simple/goal", "geometry_msgs/PoseStamped",
+                                 "{header: {frame_id: map}, pose: {position: {x: %g, y: %g}, orientation: {w: 1.0}}}"
+                                 % tuple(args.goal)])
+        print("navigate: running; Ctrl-C stops every node started here", flush=True)
+        t0 = time.time()
+        while args.duration <= 0 or time.time() - t0 < args.duration:
+            for name, proc, _ in stack.procs:
+                if name != "goal" and proc.poll() is not None:
+                    raise StackError(f"{name} exited with status {proc.returncode}: {stack.last_line(name)}")
+            time.sleep(0.2)
+        print("navigate: stopped after --duration", flush=True)
+        return 0
+    except StackError as e:
+        return fail(str(e))
+    except KeyboardInterrupt:
+        print("navigate: interrupted; stopping every node started here", flush=True)
+        return 130
+    finally:
+        stack.close()
+
+
 def main(argv=None):
     args = parse_args(argv)
+    if args.robot:
+        return run_robot(args)
     import subprocess
     import yaml
     try:

@@ -135,3 +135,12 @@ def test_wrong_model_refused(models):
         D.DeepNavigator("tc", models["gc"])
     with pytest.raises(P.ModelError, match="unknown method"):
         D.DeepNavigator("dwa", models["gc"])
+
+
+def test_frozen_policy_matches_the_file(models, samples):
+    for method in P.METHODS:
+        plain, _ = P.load_policy(models[method])
+        frozen, _ = P.load_policy(models[method], frozen=True)
+        args = P.input_tensors(method, samples)
+        with torch.no_grad():
+            assert P.max_abs_diff(plain(*args), frozen(*args)) <= 1e-5
