@@ -37,7 +37,7 @@ from models import policy as P    # noqa: E402
 STAGES = ("gc", "lp", "vc", "tc")
 STAGE_TITLE = {"gc": "stage 1: Goal Controller", "lp": "stage 2: local planner",
                "vc": "stage 3: velocity controller", "tc": "Trajectory Controller"}
-DEFAULT_EPOCHS = {"gc": 8, "lp": 12, "vc": 15, "tc": 8}
+DEFAULT_EPOCHS = {"gc": 8, "lp": 6, "vc": 15, "tc": 8}
 DEFAULT_SAMPLES = {"gc": 30000, "lp": 0, "vc": 0, "tc": 30000}  # per epoch; 0 = every training sample
 ARRAYS = ("ranges", "plan", "subgoal", "odom", "people", "people_mask", "cmd", "future", "episode")
 
