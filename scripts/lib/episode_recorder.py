@@ -22,8 +22,8 @@ STAMPED_AT_OFFSET_4 = {  # types whose serialisation starts with a std_msgs/Head
     "sensor_msgs/LaserScan", "nav_msgs/Odometry", "nav_msgs/Path", "nav_msgs/OccupancyGrid",
     "geometry_msgs/PoseStamped", "deep_local_nav/TrackedPersons", "deep_local_nav/SimState",
     "deep_local_nav/PlannerStatus", "deep_local_nav/EpisodeEvent", "deep_local_nav/Attention",
-    "visualization_msgs/MarkerArray",
 }
+ARRAY_OF_STAMPED = {"tf2_msgs/TFMessage", "visualization_msgs/MarkerArray"}  # uint32 count, then a Header
 LATCHED = {"/map", "/tf_static"}
 ONE_MICROSECOND = genpy.Duration(0, 1000)
 
@@ -35,7 +35,7 @@ def message_time(msg_type, buff):
             secs, nsecs = struct.unpack_from("<II", buff, 4)  # after Header.seq
         elif msg_type == "rosgraph_msgs/Clock":
             secs, nsecs = struct.unpack_from("<II", buff, 0)
-        elif msg_type == "tf2_msgs/TFMessage":
+        elif msg_type in ARRAY_OF_STAMPED:
             (count,) = struct.unpack_from("<I", buff, 0)
             if count == 0:
                 return None
