@@ -93,7 +93,9 @@ class GlobalPlannerNode {
     status_pub_ = nh.advertise<PlannerStatus>("global_plan/status", 1, true);
     map_sub_ = nh.subscribe("map", 1, &GlobalPlannerNode::onMap, this);
     goal_sub_ = nh.subscribe("move_base_simple/goal", 1, &GlobalPlannerNode::onGoal, this);
-    odom_sub_ = nh.subscribe("odom", 10, &GlobalPlannerNode::onOdom, this, ros::TransportHints().tcpNoDelay());
+    // a deep queue: with a controller that does not wait for G the sim ticks faster than the
+    // planner answers, and a dropped odometry message is a tick without G
+    odom_sub_ = nh.subscribe("odom", 200, &GlobalPlannerNode::onOdom, this, ros::TransportHints().tcpNoDelay());
     replan_srv_ = nh.advertiseService("global_plan/replan", &GlobalPlannerNode::onReplan, this);
     setStatus(PlannerStatus::IDLE, "");
   }
