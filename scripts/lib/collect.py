@@ -97,14 +97,15 @@ def done_names(rows):
 
 
 class WorkerProc:
-    def __init__(self, wid, out_dir, first_scenario, episode_timeout):
+    def __init__(self, wid, out_dir, first_scenario, episode_timeout, extra_args=()):
         self.wid = wid
+        self.extra_args = list(extra_args)
         self.log_path = os.path.join(out_dir, "logs", f"worker{wid}.log")
         os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
         self.log = open(self.log_path, "a")
         argv = [sys.executable, os.path.join(os.path.dirname(os.path.abspath(__file__)), "episode_worker.py"),
                 "--log-dir", os.path.join(out_dir, "logs", f"worker{wid}"), "--first-scenario", first_scenario,
-                "--episode-timeout", str(episode_timeout)]
+                "--episode-timeout", str(episode_timeout), *self.extra_args]
         self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log,
                                      text=True, bufsize=1, start_new_session=True)
         self.pids = []

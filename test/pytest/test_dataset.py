@@ -228,7 +228,7 @@ def test_inputs_equal_the_messages_transformed_by_hand(curve_h5, bags):
         np.testing.assert_allclose(odom[i], r["odom"][3:], atol=1e-6)
         pm = map_pose(r)
         np.testing.assert_allclose(pose_map[i], pm, atol=1e-9)
-        if "G" in r:  # the planner's own G, in the robot frame
+        if "G" in r and "subgoal" in r:  # the planner's own G (and sub-goal), in the robot frame
             np.testing.assert_allclose(plan[i], [in_frame(pm, p) for p in r["G"]], atol=1e-5)
             sx, sy, syaw = r["subgoal"]
             lx, ly = in_frame(pm, (sx, sy))
@@ -343,7 +343,9 @@ def test_sample_plan_equals_the_cpp_planner_G(bags):
                               np.array([(q.pose.position.x, q.pose.position.y) for q in msg.poses])))
         plans.sort(key=lambda p: p[0])
         current, hint = None, None
-        for stamp in sorted(s for s, v in rec.items() if "G" in v):
+        # rosbag record may drop a message of a fast lockstep burst: compare the ticks whose G
+        # and sub-goal were both recorded (at least 20 of them)
+        for stamp in sorted(s for s, v in rec.items() if "G" in v and "subgoal" in v):
             path = [p for p in plans if p[0] <= stamp][-1][1]
             if path is not current:
                 current, hint = path, 0

@@ -1,0 +1,270 @@
+"""scripts/evaluate: the paper's Table II on our world (section V), resumable.
+
+Runs the test scenarios of E4 (100), E5 (100), E6 (50) and E7 (50) for navstack, gc, tc and
+proposed through the whole ROS stack in lockstep, with parallel workers that each own a ROS
+master and nodes (scripts/lib/episode_worker.py); one worker set per (method, map). Every
+episode's bag is scored by the referee (scripts/lib/referee.py) into OUT/episodes.csv
+(resumable: finished (method, scenario) pairs are skipped). At the end it writes
+OUT/summary.csv (method, suite, episodes, running_time_min, distance_m, linear_vel_mps,
+rg_pct, failures, c, pc, ps), OUT/table.md laid out like Table II, bar plots per metric
+(OUT/bars.png), sample trajectories per suite (OUT/trajectories_SUITE.png) and the proposed
+policy's attention over time for one episode (OUT/attention.png).
+"""
+import argparse
+import csv
+import json
+import os
+import select
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from collect import WorkerProc  # noqa: E402
+from roslaunchless import REPO  # noqa: E402
+import referee  # noqa: E402
+
+SUITES = ["E4", "E5", "E6", "E7"]
+METHODS = ["navstack", "gc", "tc", "proposed"]
+TITLES = {"navstack": "Nav. Stack", "gc": "GC", "tc": "TC", "proposed": "Proposed"}
+FIELDS = ["method", "suite", "name", "scenario", "bag", "wall_s", "error"] + referee.EPISODE_FIELDS
+SUMMARY = ["method", "suite", "episodes", "running_time_min", "distance_m", "linear_vel_mps", "rg_pct", "failures",
+           "c", "pc", "ps"]
+
+
+def scenario_tasks(args, out):
+    """(suite, name, path, map) of every scenario to run."""
+    import yaml
+    sys.path.insert(0, REPO)
+    from worlds import generator
+    tasks = []
+    if args.scenario_dir:
+        files = sorted(f for f in os.listdir(args.scenario_dir) if f.endswith(".yaml"))
+        if args.limit:
+            files = files[:args.limit]
+        for f in files:
+            path = os.path.join(os.path.abspath(args.scenario_dir), f)
+            with open(path) as fh:
+                scn = yaml.safe_load(fh)
+            if scn.get("map", "foyer") not in ("foyer", "lab"):
+                raise SystemExit(f"evaluate: error: {path}: map {scn.get('map')!r}: the workers serve worlds/maps "
+                                 "(foyer, lab) only")
+            tasks.append((scn.get("suite", "custom"), os.path.splitext(f)[0], path, scn.get("map", "foyer")))
+        return tasks
+    for suite in args.suites.split(","):
+        seeds = generator.suite_seeds(suite, "test")
+        if args.limit:
+            seeds = seeds[:args.limit]
+        for i, seed in enumerate(seeds):
+            name = generator.scenario_name(suite, "test", i)
+            path = os.path.join(out, "scenarios", name + ".yaml")
+            if not os.path.exists(path):
+                os.makedirs(os.path.dirname(path), exist_ok=True)
+                generator.write_scenario(generator.generate(suite, seed, name=name), path)
+            with open(path) as fh:
+                tasks.append((suite, name, path, yaml.safe_load(fh).get("map", "foyer")))
+    return tasks
+
+
+def read_rows(path):
+    if not os.path.exists(path):
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def run_group(method, map_name, tasks, args, out, writer, index, bar):
+    """Runs `tasks` (dicts) of one method on one map with args.workers workers."""
+    controller = "navstack" if method == "navstack" else method
+    extra = ["--controller", controller, "--map", map_name]
+    pending = list(tasks)
+    workers = []
+    retried = set()
+    try:
+        for wid in range(min(args.workers, len(pending))):
+            workers.append(WorkerProc(f"{method}_{map_name}_{wid}", out, pending[0]["scenario"], args.episode_timeout,
+                                      extra))
+        while pending or any(w.task for w in workers):
+            for w in workers:
+                if w.task is None and pending:
+                    w.send(pending.pop(0))
+            busy = [w for w in workers if w.task]
+            ready, _, _ = select.select([w.proc.stdout for w in busy], [], [], 1.0)
+            for w in list(workers):
+                if w.task is None:
+                    continue
+                result = None
+                hung = time.time() - w.started > args.episode_timeout + 30.0
+                if w.proc.stdout in ready:
+                    line = w.proc.stdout.readline()
+                    result = json.loads(line) if line else {"ok": False, "error": "worker exited", "fatal": True}
+                elif hung or w.proc.poll() is not None:
+                    result = {"ok": False, "error": "worker hung" if hung else "worker exited", "fatal": True}
+                if result is None:
+                    continue
+                task, w.task = w.task, None
+                if not result.get("ok") and task["name"] not in retried:
+                    retried.add(task["name"])
+                    pending.insert(0, task)
+                else:
+                    row = {"method": method, "suite": task["suite"], "name": task["name"], "scenario": task["scenario"],
+                           "bag": task["bag"], "wall_s": result.get("wall_s", ""), "error": result.get("error", "")}
+                    if result.get("ok"):
+                        row.update({k: result.get(k, "") for k in referee.EPISODE_FIELDS})
+                    writer.writerow(row)
+                    index.flush()
+                    bar.update(1)
+                if result.get("fatal"):
+                    w.kill()
+                    workers.remove(w)
+                    first = pending[0]["scenario"] if pending else task["scenario"]
+                    workers.append(WorkerProc(w.wid, out, first, args.episode_timeout, extra))
+    finally:
+        for w in workers:
+            w.kill()
+
+
+def write_summary(rows, out, methods, suites):
+    summary = []
+    for suite in suites:
+        for method in methods:
+            rs = [r for r in rows if r["method"] == method and r["suite"] == suite and not r["error"]]
+            if rs:
+                summary.append(dict(method=method, suite=suite, **referee.aggregate(rs)))
+    with open(os.path.join(out, "summary.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=SUMMARY)
+        w.writeheader()
+        w.writerows(summary)
+    lines = ["| Env. | Method | Running time (min) | Distance (m) | Linear vel. (m/s) | RG (%) | F | C | PC | PS |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for s in summary:
+        lines.append(f"| {s['suite']} ({s['episodes']}) | {TITLES.get(s['method'], s['method'])} | "
+                     f"{s['running_time_min']:.2f} | {s['distance_m']:.1f} | {s['linear_vel_mps']:.3f} | "
+                     f"{s['rg_pct']:.1f} | {s['failures']}/{s['episodes']} | {s['c']} | {s['pc']} | {s['ps']} |")
+    with open(os.path.join(out, "table.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return summary
+
+
+def plots(rows, summary, out, suites, methods):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    import yaml
+    sys.path.insert(0, REPO)
+    from worlds import render
+    metrics = [("rg_pct", "RG (%)"), ("running_time_min", "running time (min)"), ("distance_m", "distance (m)"),
+               ("linear_vel_mps", "linear vel. (m/s)"), ("c", "C events"), ("pc", "PC events"), ("ps", "PS events")]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.2))
+    width = 0.8 / max(1, len(methods))
+    for ax, (key, label) in zip(axes, metrics):
+        for j, method in enumerate(methods):
+            vals = [next((s[key] for s in summary if s["suite"] == su and s["method"] == method), 0) for su in suites]
+            ax.bar(np.arange(len(suites)) + j * width, vals, width, label=TITLES.get(method, method))
+        ax.set_xticks(np.arange(len(suites)) + 0.4 - width / 2)
+        ax.set_xticklabels(suites)
+        ax.set_title(label, fontsize=9)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "bars.png"), dpi=90)
+    plt.close(fig)
+    for suite in suites:  # the first scenario of the suite, one picture per method
+        for method in methods:
+            r = next((r for r in rows if r["suite"] == suite and r["method"] == method and r["bag"]
+                      and os.path.exists(r["bag"]) and not r["error"]), None)
+            if r is None:
+                continue
+            with open(r["scenario"]) as f:
+                scn = yaml.safe_load(f)
+            render.render_episode(scn, r["bag"], os.path.join(out, f"trajectory_{suite}_{method}.png"),
+                                  subtitle=f"{TITLES.get(method, method)}: {r['outcome']} in {float(r['duration_s']):.1f} s",
+                                  dpi=70)
+    sample = next((r for r in rows if r["method"] == "proposed" and r["bag"] and os.path.exists(r["bag"])
+                   and r["outcome"] == "reached"), None)
+    if sample is not None:
+        import rosbag
+        t, a = [], []
+        with rosbag.Bag(sample["bag"]) as bag:
+            for _, m, _ in bag.read_messages(topics=["/attention"]):
+                t.append(m.header.stamp.to_sec())
+                a.append((m.a_g, m.a_r, m.a_h, m.a_o, m.b_l, m.b_r, m.b_g))
+        if t:
+            t, a = np.array(t) - t[0], np.array(a)
+            fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+            for k, n in enumerate(["a_g (plan)", "a_r (lidar)", "a_h (people)", "a_o (odom)"]):
+                ax1.plot(t, a[:, k], label=n)
+            for k, n in enumerate(["b_l (local plan)", "b_r (lidar)", "b_g (plan)"]):
+                ax2.plot(t, a[:, 4 + k], label=n)
+            ax1.set_ylabel("local planner a")
+            ax2.set_ylabel("velocity controller b")
+            ax2.set_xlabel("t (s)")
+            ax1.legend(fontsize=7, ncol=4)
+            ax2.legend(fontsize=7, ncol=3)
+            ax1.set_title(f"attention over time: {sample['name']} (proposed)", fontsize=10)
+            fig.tight_layout()
+            fig.savefig(os.path.join(out, "attention.png"), dpi=90)
+            plt.close(fig)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="scripts/evaluate", description=__doc__.splitlines()[0])
+    p.add_argument("--suites", default=",".join(SUITES))
+    p.add_argument("--methods", default=",".join(METHODS))
+    p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
+    p.add_argument("--out", default=os.path.join(REPO, "results", "evaluation"))
+    p.add_argument("--scenario-dir", default=None, help="run every *.yaml of this folder instead of the suites")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--episode-timeout", type=float, default=300.0, help="wall seconds before a worker counts as hung")
+    args = p.parse_args(argv)
+    from tqdm import tqdm
+    methods = [m for m in args.methods.split(",") if m]
+    for m in methods:
+        if m not in METHODS:
+            print(f"evaluate: error: --methods: unknown method {m!r} (expected {', '.join(METHODS)})", file=sys.stderr)
+            return 2
+    if args.scenario_dir and not os.path.isdir(args.scenario_dir):
+        print(f"evaluate: error: {args.scenario_dir}: no such folder", file=sys.stderr)
+        return 2
+    out = os.path.abspath(args.out)
+    os.makedirs(os.path.join(out, "bags"), exist_ok=True)
+    scenarios = scenario_tasks(args, out)
+    index_path = os.path.join(out, "episodes.csv")
+    rows = read_rows(index_path)
+    done = {(r["method"], r["name"]) for r in rows if not r["error"]}
+    todo = [(m, s) for m in methods for s in scenarios if (m, s[1]) not in done]
+    print(f"evaluate: {len(scenarios)} scenarios x {len(methods)} methods, {len(scenarios) * len(methods) - len(todo)} "
+          f"already done, {len(todo)} to run with {args.workers} workers -> {out}", flush=True)
+    new = not os.path.exists(index_path)
+    index = open(index_path, "a", newline="")
+    writer = csv.DictWriter(index, fieldnames=FIELDS, extrasaction="ignore")
+    if new:
+        writer.writeheader()
+    t0 = time.time()
+    bar = tqdm(total=len(todo), unit="ep", dynamic_ncols=True, file=sys.stderr)
+    try:
+        groups = {}
+        for method, (suite, name, path, map_name) in todo:
+            groups.setdefault((method, map_name), []).append(
+                {"name": name, "suite": suite, "scenario": path, "method": "baseline" if method == "navstack" else method,
+                 "bag": os.path.join(out, "bags", f"{name}_{method}.bag")})
+        for (method, map_name), tasks in groups.items():
+            bar.set_description(f"{method} ({map_name})")
+            run_group(method, map_name, tasks, args, out, writer, index, bar)
+    except KeyboardInterrupt:
+        print("evaluate: interrupted; finished episodes are kept (rerun to resume)", file=sys.stderr)
+        return 130
+    finally:
+        bar.close()
+        index.close()
+    wall = time.time() - t0
+    rows = read_rows(index_path)
+    suites = sorted({r["suite"] for r in rows}, key=lambda s: (len(s), s))
+    summary = write_summary(rows, out, [m for m in METHODS if m in methods], suites)
+    plots(rows, summary, out, suites, [m for m in METHODS if m in methods])
+    print(f"evaluate: {len(todo)} episodes in {wall / 60:.1f} min wall; {out}/table.md:", flush=True)
+    print(open(os.path.join(out, "table.md")).read(), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
