@@ -103,6 +103,10 @@ def record(tmp, name, scenario_text, goal, v, w):
         while sim.poll() is None and time.time() < deadline:
             time.sleep(0.05)
         assert sim.returncode == 0, stack.last_line("sim")
+        # The trivial controller does not wait for G, so the sim can finish an 8 s episode
+        # in well under a second while the planner still answers queued odometry (with
+        # their stamps): let rosbag record those before everything stops.
+        time.sleep(2.0)
     finally:
         stack.close()
     assert os.path.exists(bag), "rosbag record wrote nothing"
