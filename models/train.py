@@ -118,30 +118,19 @@ def _mse(pred, target, scale):
     return (((pred - target) / scale) ** 2).mean()
 
 
-def make_gc(data, spec):
+def make_controller(name, data, spec):
+    """GC (stage 1) or TC: lidar + the method's goal input (policy.INPUTS) -> recorded (v, w)."""
     import torch
     from models import nets
-    model = nets.GoalController(spec)
+    model = P.build_eager(name, spec)
+    inputs = P.INPUTS[name]
     scale = torch.tensor([nets.V_SCALE, nets.W_SCALE])
 
     def loss(idx, train):
-        b = data.tensors(idx, ("ranges", "subgoal", "cmd"))
-        cmd, _ = model(b["ranges"], b["subgoal"])
+        b = data.tensors(idx, inputs + ("cmd",))
+        cmd, _ = model(*(b[k] for k in inputs))
         return _mse(cmd, b["cmd"], scale)
-    return Stage("gc", model, model.parameters(), loss)
-
-
-def make_tc(data, spec):
-    import torch
-    from models import nets
-    model = nets.TrajectoryController(spec)
-    scale = torch.tensor([nets.V_SCALE, nets.W_SCALE])
-
-    def loss(idx, train):
-        b = data.tensors(idx, ("ranges", "plan", "cmd"))
-        cmd, _ = model(b["ranges"], b["plan"])
-        return _mse(cmd, b["cmd"], scale)
-    return Stage("tc", model, model.parameters(), loss)
+    return Stage(name, model, model.parameters(), loss)
 
 
 def _batched(n, size=1000):
@@ -508,10 +497,8 @@ def _main(args):
             stage = make_lp(data, spec, ckpts["gc"]["best"]["state"])
         elif name == "vc":
             stage, _ = make_vc(data, spec, ckpts["lp"]["best"]["state"])
-        elif name == "gc":
-            stage = make_gc(data, spec)
         else:
-            stage = make_tc(data, spec)
+            stage = make_controller(name, data, spec)
         print(f"train {name}: {STAGE_TITLE[name]}, {epochs[name]} epochs of "
               f"{samples[name] or len(data.train_idx)} samples", file=sys.stderr, flush=True)
         ckpts[name] = run_stage(stage, data, cfg, args.out, log, progress=not args.no_progress)
