@@ -4,13 +4,18 @@ one thread), frozen (torch.jit.freeze) as the navigation node runs them.
 Inputs are the real recorded samples of test/pytest/data/policy_samples.npz, cycled, so the
 timing sees real values (people present or not). Prints, per method, METHOD_p50_ms and
 METHOD_p99_ms over --calls calls after --warmup calls.
+
+"One thread" covers BLAS too: Debian's torch hands matrix-vector products to OpenBLAS, whose
+own thread pool would otherwise use every core (OPENBLAS_NUM_THREADS, default 1 here;
+`OPENBLAS_NUM_THREADS=2 scripts/bench policy` shows the two-core figures).
 """
 import argparse
 import os
 import sys
 import time
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy/torch load OpenBLAS
+import numpy as np  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
@@ -32,6 +37,7 @@ def main(argv=None):
     torch.set_num_interop_threads(1)
     data = {k: v.astype(np.float32) for k, v in np.load(SAMPLES).items() if k != "feature_fingerprint"}
     n = len(data["ranges"])
+    print(f"-- torch threads {torch.get_num_threads()}, OpenBLAS threads {os.environ['OPENBLAS_NUM_THREADS']}")
     for method in args.methods.split(","):
         try:
             module, card = P.load_policy(os.path.join(args.models, method), method=method, frozen=True)

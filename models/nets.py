@@ -43,10 +43,21 @@ V_SCALE = 0.6            # m/s: the robot's limit
 W_SCALE = 1.2            # rad/s
 
 
+class Linear(nn.Linear):
+    """nn.Linear (same parameters, same state dict) whose batch-1 path is a matrix-vector
+    product: Debian's torch uses a generic BLAS whose GEMM is ~4x slower than its GEMV for a
+    single row (0.72 vs 0.16 ms for the 2563x1024 layer), and the robot runs batch 1."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.dim() == 2 and x.shape[0] == 1:
+            return torch.addmv(self.bias, self.weight, x[0]).unsqueeze(0)
+        return nn.functional.linear(x, self.weight, self.bias)
+
+
 def _mlp(sizes, last_relu=True) -> nn.Sequential:
     layers = []
     for i in range(len(sizes) - 1):
-        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
+        layers.append(Linear(sizes[i], sizes[i + 1]))
         if i < len(sizes) - 2 or last_relu:
             layers.append(nn.ReLU())
     return nn.Sequential(*layers)
@@ -110,7 +121,7 @@ class GoalController(nn.Module):
         spec = spec or FeatureSpec()
         self.scales = InputScales(spec)
         self.lidar = LidarResNet(spec.beams)
-        self.head = nn.Sequential(_mlp([self.lidar.out_dim + 3, 1024, 1024, 512]), nn.Linear(512, 2))
+        self.head = nn.Sequential(_mlp([self.lidar.out_dim + 3, 1024, 1024, 512]), Linear(512, 2))
 
     def forward(self, ranges: torch.Tensor, subgoal: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
         r = self.lidar(ranges * self.scales.lidar)
@@ -127,7 +138,7 @@ class TrajectoryController(nn.Module):
         self.scales = InputScales(spec)
         self.lidar = LidarResNet(spec.beams)
         self.head = nn.Sequential(_mlp([self.lidar.out_dim + 2 * spec.plan_points, 1024, 1024, 512]),
-                                  nn.Linear(512, 2))
+                                  Linear(512, 2))
 
     def forward(self, ranges: torch.Tensor, plan: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
         r = self.lidar(ranges * self.scales.lidar)
@@ -142,10 +153,18 @@ class PeoplePointNet(nn.Module):
 
     def __init__(self, row_dim: int, width: int = 1024, out: int = 512):
         super().__init__()
+        self.width = width
         self.rows = _mlp([row_dim, 64, 128, width])
         self.fc = _mlp([width, out])
 
     def forward(self, people: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        if people.shape[0] == 1:
+            # the robot's case: run the shared MLP on the real rows only (the same max, and
+            # no work at all for the padding, which is most rows most of the time)
+            real = torch.nonzero(mask[0] > 0.5).squeeze(1)
+            if real.numel() == 0:
+                return self.fc(torch.zeros(1, self.width, dtype=people.dtype, device=people.device))
+            return self.fc(self.rows(people[0].index_select(0, real)).max(0, keepdim=True)[0])
         h = self.rows(people)                                  # [B, P, width], >= 0 after ReLU
         m = (mask > 0.5).unsqueeze(2)
         # ReLU outputs are >= 0, so zeroing padded rows before the max leaves the real rows'
@@ -159,8 +178,8 @@ class Attention(nn.Module):
 
     def __init__(self, n: int, dim: int = 512, hidden: int = 128):
         super().__init__()
-        self.w1 = nn.Linear(n * dim, hidden)
-        self.w2 = nn.Linear(hidden, n)
+        self.w1 = Linear(n * dim, hidden)
+        self.w2 = Linear(hidden, n)
 
     def forward(self, concat: torch.Tensor) -> torch.Tensor:
         return torch.softmax(self.w2(torch.relu(self.w1(concat))), 1)
@@ -180,7 +199,7 @@ class LocalPlanner(nn.Module):
         self.f_h = PeoplePointNet(spec.people_dim)
         self.f_o = _mlp([2, 32, 512])
         self.attention = Attention(4)
-        self.head = nn.Sequential(_mlp([2048, 512, 256, 64]), nn.Linear(64, 4 * spec.future_steps))
+        self.head = nn.Sequential(_mlp([2048, 512, 256, 64]), Linear(64, 4 * spec.future_steps))
         # L: x, y in network units, cos and sin as they are
         self.register_buffer("plan_scale", torch.tensor([POSITION_SCALE, POSITION_SCALE, 1.0, 1.0]))
 
@@ -214,7 +233,7 @@ class VelocityController(nn.Module):
         self.scales = InputScales(spec)
         self.f_l = _mlp([4 * spec.future_steps, 32, 512])
         self.attention = Attention(3)
-        self.head = nn.Sequential(_mlp([1536, 512, 128, 32]), nn.Linear(32, 2))
+        self.head = nn.Sequential(_mlp([1536, 512, 128, 32]), Linear(32, 2))
         self.register_buffer("plan_scale", torch.tensor([1.0 / POSITION_SCALE, 1.0 / POSITION_SCALE, 1.0, 1.0]))
 
     def forward(self, local_plan: torch.Tensor, f_r: torch.Tensor, f_g: torch.Tensor

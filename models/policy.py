@@ -22,6 +22,7 @@ import numpy as np
 from models import features as F
 
 CARD_VERSION = 1
+BATCH1_PARITY_SAMPLES = 64   # export also checks this many samples one call each (batch 1)
 POLICY_FILE = "policy.pt"
 CARD_FILE = "card.json"
 METHODS = ("proposed", "gc", "tc")
@@ -127,7 +128,13 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
     loaded = torch.jit.load(tmp)
     args = input_tensors(method, samples)
     with torch.no_grad():
-        parity = max_abs_diff(model(*args), loaded(*args))
+        batched = model(*args)
+        parity = max_abs_diff(batched, loaded(*args))
+        # the robot calls with batch 1, which takes other code paths (nets.Linear's GEMV,
+        # PointNet on the real rows only): one call per sample must give the batch's rows
+        for i in range(min(BATCH1_PARITY_SAMPLES, args[0].shape[0])):
+            one = loaded(*(a[i:i + 1] for a in args))
+            parity = max(parity, max_abs_diff([b[i:i + 1] for b in batched], one))
     if not parity <= 1e-5:
         os.remove(tmp)
         raise ModelError(f"{path}: TorchScript differs from the eager model by {parity:g} (> 1e-5)")
@@ -148,6 +155,7 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
         "feature_fingerprint": spec.fingerprint(),
         "parity_max_abs_diff": parity,
         "parity_samples": int(args[0].shape[0]),
+        "parity_batch1_samples": int(min(BATCH1_PARITY_SAMPLES, args[0].shape[0])),
         "torch_version": torch.__version__,
         "commit": git_commit(repo) if repo else "unknown",
     }

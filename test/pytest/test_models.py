@@ -77,6 +77,27 @@ def test_padded_people_change_nothing_real_people_do(samples):
     assert all(torch.isfinite(t).all() for t in none)
 
 
+def test_batch_of_one_matches_the_batch(samples):
+    """The robot's batch-1 path (GEMV in nets.Linear, PointNet on the real rows only) gives
+    each sample's row of the batched forward, scripted too, with people and without."""
+    model = _proposed()
+    args = _t(samples, P.INPUTS["proposed"])
+    scripted = torch.jit.script(model)
+    people_counts = samples["people_mask"].sum(1)
+    picks = [int(np.argmax(people_counts == 0)), int(np.argmax(people_counts >= 2)), int(np.argmax(people_counts))]
+    assert people_counts[picks[0]] == 0 and people_counts[picks[1]] >= 2
+    with torch.no_grad():
+        batched = model(*args)
+        for i in picks:
+            for m in (model, scripted):
+                one = m(*(a[i:i + 1] for a in args))
+                for x, y in zip(batched, one):
+                    assert torch.allclose(x[i:i + 1], y, atol=1e-5, rtol=0), (i, (x[i:i + 1] - y).abs().max())
+    layer = nets.Linear(7, 3)
+    x = torch.randn(1, 7)
+    assert torch.allclose(layer(x), torch.nn.functional.linear(x, layer.weight, layer.bias), atol=1e-6)
+
+
 def test_forward_has_no_side_effects(samples):
     model = _proposed()
     before = {k: v.clone() for k, v in model.state_dict().items()}
