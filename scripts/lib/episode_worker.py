@@ -32,6 +32,107 @@ def log(*args):
     print("worker:", *args, file=sys.stderr, flush=True)
 
 
+class EpisodeRunner:
+    """Runs episodes on a graph that is already up (sim paused between episodes, planner,
+    controller): sends the goal, starts the episode with sim/load_scenario, waits for its
+    end, and returns the referee's metrics of the episode's messages (and writes its bag).
+    Used by Worker (its own master and nodes) and by the rostest scenario checks (nodes
+    from the .test file)."""
+
+    def __init__(self, topics, controller, alive=None):
+        import rospy
+        from geometry_msgs.msg import PoseStamped
+        from deep_local_nav.msg import EpisodeEvent, PlannerStatus
+        from deep_local_nav.srv import LoadScenario
+        from episode_recorder import EpisodeRecorder
+        self.rospy = rospy
+        self.PoseStamped = PoseStamped
+        self.EpisodeEvent = EpisodeEvent
+        self.alive = alive or (lambda: None)
+        self.recorder = EpisodeRecorder(topics)
+        self.events = {}
+        self.status = None
+        # sim/episode is also recorded: one subscription per topic and process, so listen raw.
+        self.recorder.listen("/sim/episode", self._on_event_bytes)
+        rospy.Subscriber("/global_plan/status", PlannerStatus, self._on_status, queue_size=100)
+        self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
+        rospy.wait_for_service("/sim/load_scenario", timeout=30.0)
+        self.load = rospy.ServiceProxy("/sim/load_scenario", LoadScenario, persistent=True)
+        self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 60.0,
+                   f"the planner and {controller} to subscribe the goal")
+        time.sleep(1.5)  # their other subscriptions connect asynchronously; a missed tick costs a deadline
+
+    def _on_event_bytes(self, _msg_type, buff):
+        e = self.EpisodeEvent()
+        e.deserialize(buff)
+        self.events[(e.episode, e.event)] = e
+
+    def _on_status(self, s):
+        self.status = s
+
+    def _wait(self, predicate, timeout, what):
+        deadline = time.time() + timeout
+        while not predicate():
+            self.alive()
+            if time.time() > deadline:
+                raise StackError(f"timed out after {timeout:.0f} s waiting for {what}")
+            time.sleep(0.002)
+
+    def run(self, scenario_path, goal_xy, episode_timeout, bag=None):
+        """One episode of the scenario file; {"ok": False, "error"} when the sim refuses it."""
+        from deep_local_nav.msg import PlannerStatus
+        rospy = self.rospy
+        goal = self.PoseStamped()
+        goal.header.frame_id = "map"
+        goal.pose.position.x, goal.pose.position.y = goal_xy[0], goal_xy[1]
+        goal.pose.orientation.w = 1.0
+        self.status = None
+        self.goal_pub.publish(goal)
+        self._wait(lambda: self.status is not None and self.status.state == PlannerStatus.PLANNING
+                   and abs(self.status.goal.x - goal.pose.position.x) < 1e-6
+                   and abs(self.status.goal.y - goal.pose.position.y) < 1e-6, 10.0, "the planner to take the goal")
+        wall0 = time.time()
+        reply = self.load(scenario_path)
+        if not reply.ok:
+            return {"ok": False, "error": reply.message}
+        ended = (reply.episode, self.EpisodeEvent.ENDED)
+        started = (reply.episode, self.EpisodeEvent.STARTED)
+        self._wait(lambda: ended in self.events and started in self.events, episode_timeout, "the episode to end")
+        end_event, start_event = self.events[ended], self.events[started]
+        start, end = start_event.header.stamp, end_event.header.stamp
+        expected_states = end_event.ticks + 1
+        self._wait(lambda: self.recorder.count("/sim/state", start, end) >= expected_states, 5.0,
+                   "the recorder to receive the episode's last tick")
+        time.sleep(0.02)  # the command answering the last tick
+        latched, messages = self.recorder.take(start, end + rospy.Duration(0.05))
+        size = self.recorder.write(bag, latched, messages) if bag else 0
+        metrics = self._metrics(latched, messages)
+        return {"ok": True, "outcome": end_event.outcome, "duration_s": round(end_event.duration, 2),
+                "ticks": end_event.ticks, "bag": bag, "bag_bytes": size, "wall_s": round(time.time() - wall0, 2),
+                **metrics}
+
+    def _metrics(self, latched, messages):
+        """The referee's metrics (scripts/lib/referee.py) of the episode's messages, plus the
+        simulator's contact count."""
+        import referee
+        decoded = []
+        last_state = None
+        for topic, (_, raw) in latched.items():
+            if topic in referee.TOPICS:
+                decoded.append((topic, _decode(raw)))
+        for _, topic, raw in messages:
+            if topic in referee.TOPICS:
+                msg = _decode(raw)
+                decoded.append((topic, msg))
+                if topic == "/sim/state":
+                    last_state = msg
+        if last_state is None:
+            return {}
+        m = referee.score_messages(decoded)
+        m["contact_events"] = last_state.contact_events
+        return m
+
+
 class Worker:
     def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
                  lockstep=True):
@@ -57,105 +158,26 @@ class Worker:
         else:
             raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
         import rospy
-        from geometry_msgs.msg import PoseStamped
-        from deep_local_nav.msg import EpisodeEvent, PlannerStatus
-        from deep_local_nav.srv import LoadScenario
-        from episode_recorder import EpisodeRecorder
-        self.rospy = rospy
-        self.PoseStamped = PoseStamped
-        self.EpisodeEvent = EpisodeEvent
         rospy.init_node("episode_worker", anonymous=True, disable_signals=True)
-        self.recorder = EpisodeRecorder(RECORDED + (DEEP_RECORDED if controller in DEEP_METHODS else []))
-        self.events = {}
-        self.status = None
-        # sim/episode is also recorded: one subscription per topic and process, so listen raw.
-        self.recorder.listen("/sim/episode", self._on_event_bytes)
-        rospy.Subscriber("/global_plan/status", PlannerStatus, self._on_status, queue_size=100)
-        self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
-        rospy.wait_for_service("/sim/load_scenario", timeout=30.0)
-        self.load = rospy.ServiceProxy("/sim/load_scenario", LoadScenario, persistent=True)
-        self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 60.0,
-                   f"the planner and {controller} to subscribe the goal")
-        time.sleep(1.5)  # their other subscriptions connect asynchronously; a missed tick costs a deadline
-
-    def _on_event_bytes(self, _msg_type, buff):
-        e = self.EpisodeEvent()
-        e.deserialize(buff)
-        self.events[(e.episode, e.event)] = e
-
-    def _on_status(self, s):
-        self.status = s
-
-    def _wait(self, predicate, timeout, what):
-        deadline = time.time() + timeout
-        while not predicate():
-            self.stack.check_alive()
-            if time.time() > deadline:
-                raise StackError(f"timed out after {timeout:.0f} s waiting for {what}")
-            time.sleep(0.002)
+        self.runner = EpisodeRunner(RECORDED + (DEEP_RECORDED if controller in DEEP_METHODS else []),
+                                    controller, alive=self.stack.check_alive)
+        self.recorder = self.runner.recorder
 
     def pids(self):
         return [p.pid for _, p, _ in self.stack.procs]
 
     def run(self, task, episode_timeout):
         import yaml
-        from deep_local_nav.msg import PlannerStatus
-        rospy = self.rospy
         with open(task["scenario"]) as f:
             scenario = yaml.safe_load(f)
         if scenario.get("map", "foyer") != self.map_name:
             raise StackError(f"scenario map {scenario.get('map')} != worker map {self.map_name}")
         if self.controller == "navstack":
-            rospy.set_param("/navstack/mode", task["method"])
-        goal = self.PoseStamped()
-        goal.header.frame_id = "map"
-        goal.pose.position.x, goal.pose.position.y = scenario["goal"][0], scenario["goal"][1]
-        goal.pose.orientation.w = 1.0
-        self.status = None
-        self.goal_pub.publish(goal)
-        self._wait(lambda: self.status is not None and self.status.state == PlannerStatus.PLANNING
-                   and abs(self.status.goal.x - goal.pose.position.x) < 1e-6
-                   and abs(self.status.goal.y - goal.pose.position.y) < 1e-6, 10.0, "the planner to take the goal")
-        wall0 = time.time()
-        reply = self.load(task["scenario"])
-        if not reply.ok:
-            return {"ok": False, "error": reply.message}
-        ended = (reply.episode, self.EpisodeEvent.ENDED)
-        started = (reply.episode, self.EpisodeEvent.STARTED)
-        self._wait(lambda: ended in self.events and started in self.events, episode_timeout, "the episode to end")
-        end_event, start_event = self.events[ended], self.events[started]
-        start, end = start_event.header.stamp, end_event.header.stamp
-        expected_states = end_event.ticks + 1
-        self._wait(lambda: self.recorder.count("/sim/state", start, end) >= expected_states, 5.0,
-                   "the recorder to receive the episode's last tick")
-        time.sleep(0.02)  # the command answering the last tick
-        latched, messages = self.recorder.take(start, end + rospy.Duration(0.05))
-        size = self.recorder.write(task["bag"], latched, messages)
-        metrics = self._metrics(latched, messages)
-        return {"ok": True, "name": task["name"], "method": task["method"], "outcome": end_event.outcome,
-                "duration_s": round(end_event.duration, 2), "ticks": end_event.ticks, "bag": task["bag"],
-                "bag_bytes": size, "wall_s": round(time.time() - wall0, 2), **metrics}
-
-    def _metrics(self, latched, messages):
-        """The referee's metrics (scripts/lib/referee.py) of the episode's messages, plus the
-        simulator's contact count."""
-        import referee
-        decoded = []
-        last_state = None
-        for topic, (_, raw) in latched.items():
-            if topic in referee.TOPICS:
-                decoded.append((topic, _decode(raw)))
-        for _, topic, raw in messages:
-            if topic in referee.TOPICS:
-                msg = _decode(raw)
-                decoded.append((topic, msg))
-                if topic == "/sim/state":
-                    last_state = msg
-        if last_state is None:
-            return {}
-        m = referee.score_messages(decoded)
-        m["contact_events"] = last_state.contact_events
-        return m
+            self.runner.rospy.set_param("/navstack/mode", task["method"])
+        result = self.runner.run(task["scenario"], scenario["goal"], episode_timeout, task["bag"])
+        if result.get("ok"):
+            result.update(name=task["name"], method=task["method"])
+        return result
 
     def close(self):
         self.stack.close()
