@@ -18,16 +18,14 @@ temporary name and renamed, so an interrupted run leaves no half bags.
 """
 import argparse
 import csv
-import json
 import os
-import select
 import signal
-import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from roslaunchless import REPO  # noqa: E402
+from worker_pool import WorkerProc, run_tasks  # noqa: E402
 
 SUITES = ["E1", "E2", "E3", "E4"]
 EXPERT_IN_E4 = 518  # 82 (E1-E3) + 518 = 600 expert episodes
@@ -96,61 +94,6 @@ def done_names(rows):
     return done
 
 
-class WorkerProc:
-    def __init__(self, wid, out_dir, first_scenario, episode_timeout, extra_args=()):
-        self.wid = wid
-        self.extra_args = list(extra_args)
-        self.log_path = os.path.join(out_dir, "logs", f"worker{wid}.log")
-        os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
-        self.log = open(self.log_path, "a")
-        argv = [sys.executable, os.path.join(os.path.dirname(os.path.abspath(__file__)), "episode_worker.py"),
-                "--log-dir", os.path.join(out_dir, "logs", f"worker{wid}"), "--first-scenario", first_scenario,
-                "--episode-timeout", str(episode_timeout), *self.extra_args]
-        self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log,
-                                     text=True, bufsize=1, start_new_session=True)
-        self.pids = []
-        self.task = None
-        self.started = 0.0
-        ready = self._readline(90.0)
-        if not ready or not ready.get("ready"):
-            self.kill()
-            raise RuntimeError(f"worker {wid} did not start: {(ready or {}).get('error', 'no answer')} "
-                               f"(log: {self.log_path})")
-        self.pids = ready["pids"]
-
-    def _readline(self, timeout):
-        r, _, _ = select.select([self.proc.stdout], [], [], timeout)
-        if not r:
-            return None
-        line = self.proc.stdout.readline()
-        return json.loads(line) if line else None
-
-    def send(self, task):
-        self.task = task
-        self.started = time.time()
-        self.proc.stdin.write(json.dumps(task) + "\n")
-        self.proc.stdin.flush()
-
-    def kill(self):
-        """Ends the worker and every node it started (also when it is hung)."""
-        if self.proc.poll() is None:
-            try:
-                os.killpg(self.proc.pid, signal.SIGTERM)
-                self.proc.wait(timeout=8)
-            except (ProcessLookupError, subprocess.TimeoutExpired):
-                pass
-        for pid in [self.proc.pid] + self.pids:
-            try:
-                os.killpg(pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-        try:
-            self.proc.wait(timeout=2)
-        except subprocess.TimeoutExpired:
-            pass
-        self.log.close()
-
-
 def main():
     p = argparse.ArgumentParser(prog="scripts/collect", description=__doc__.splitlines()[0])
     p.add_argument("--out", default=os.path.join(REPO, "data", "demos"), help="output folder (default data/demos)")
@@ -196,9 +139,18 @@ def main():
     if new_file:
         writer.writeheader()
     wall0 = time.time()
-    workers = []
     stats = {"reached": 0, "failed": 0, "errors": 0, "bytes": 0}
     retried_after_error = set()
+    stop = {"now": False}
+
+    def on_signal(signum, _frame):
+        stop["now"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    def with_bag(task):
+        return dict(task, bag=os.path.join(bag_dir, f"{task['name']}_{task['method']}.bag"))
 
     def record(task, result):
         attempt = attempts.get(task["name"], 0) + 1
@@ -211,76 +163,45 @@ def main():
         index.flush()
         return row
 
-    stop = {"now": False}
+    def handle(task, result, worker):
+        retry = None
+        if result.get("ok"):
+            row = record(task, result)
+            stats["bytes"] += int(result.get("bag_bytes", 0))
+            if row["outcome"] == "reached":
+                stats["reached"] += 1
+                bar.update(1)
+            elif task["method"] == "baseline":
+                stats["failed"] += 1
+                retry = [with_bag(dict(task, method="expert"))]  # the expert tries the scenario again
+            else:
+                stats["failed"] += 1
+                bar.update(1)
+        else:
+            tqdm.write(f"collect: {task['name']}: {result.get('error')} (worker {worker.wid}; log {worker.log_path})",
+                       file=sys.stderr)
+            stats["errors"] += 1
+            if task["name"] not in retried_after_error:
+                retried_after_error.add(task["name"])
+                retry = [task]  # retried once
+            else:
+                record(task, result)
+                bar.update(1)
+        bar.set_postfix(reached=stats["reached"], failed=stats["failed"], errors=stats["errors"])
+        return retry
 
-    def on_signal(signum, _frame):
-        stop["now"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
     try:
         if not queue:
             return 0
-        for wid in range(min(args.workers, len(queue))):
-            workers.append(WorkerProc(wid, out, queue[0]["scenario"], args.episode_timeout))
         bar = tqdm(total=len(queue), unit="ep", dynamic_ncols=True, file=sys.stderr)
-        pending = list(queue)
-        while (pending or any(w.task for w in workers)) and not stop["now"]:
-            for w in workers:
-                if w.task is None and pending:
-                    task = pending.pop(0)
-                    task["bag"] = os.path.join(bag_dir, f"{task['name']}_{task['method']}.bag")
-                    w.send(task)
-            busy = [w for w in workers if w.task]
-            r, _, _ = select.select([w.proc.stdout for w in busy], [], [], 1.0)
-            for w in list(workers):
-                if w.task is None:
-                    continue
-                result = None
-                # The worker gives up on an episode after episode_timeout itself; silence past
-                # that plus a grace period means it is hung.
-                hung = time.time() - w.started > args.episode_timeout + min(30.0, args.episode_timeout)
-                if w.proc.stdout in r:
-                    line = w.proc.stdout.readline()
-                    result = json.loads(line) if line else {"ok": False, "error": "worker exited", "fatal": True}
-                elif hung or w.proc.poll() is not None:
-                    result = {"ok": False, "error": "worker hung" if hung else "worker exited", "fatal": True}
-                if result is None:
-                    continue
-                task = w.task
-                w.task = None
-                if result.get("ok"):
-                    row = record(task, result)
-                    stats["bytes"] += int(result.get("bag_bytes", 0))
-                    if row["outcome"] == "reached":
-                        stats["reached"] += 1
-                        bar.update(1)
-                    elif task["method"] == "baseline":
-                        stats["failed"] += 1
-                        pending.insert(0, dict(task, method="expert"))  # the expert tries the scenario again
-                    else:
-                        stats["failed"] += 1
-                        bar.update(1)
-                else:
-                    tqdm.write(f"collect: {task['name']}: {result.get('error')} (worker {w.wid}; log {w.log_path})",
-                               file=sys.stderr)
-                    stats["errors"] += 1
-                    if task["name"] not in retried_after_error:
-                        retried_after_error.add(task["name"])
-                        pending.insert(0, task)  # retried once
-                    else:
-                        record(task, result)
-                        bar.update(1)
-                if result.get("fatal"):
-                    w.kill()
-                    workers.remove(w)
-                    first = pending[0]["scenario"] if pending else task["scenario"]
-                    workers.append(WorkerProc(w.wid, out, first, args.episode_timeout))
-                bar.set_postfix(reached=stats["reached"], failed=stats["failed"], errors=stats["errors"])
+        # The worker gives up on an episode after episode_timeout itself; silence past that
+        # plus a grace period means it is hung.
+        run_tasks([with_bag(t) for t in queue],
+                  lambda slot, first: WorkerProc(slot, out, first["scenario"], args.episode_timeout),
+                  args.workers, args.episode_timeout + min(30.0, args.episode_timeout), handle,
+                  should_stop=lambda: stop["now"])
         bar.close()
     finally:
-        for w in workers:
-            w.kill()
         index.close()
     rows = read_index(index_path)
     reached = [r for r in rows if r["outcome"] == "reached"]

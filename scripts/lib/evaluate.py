@@ -12,14 +12,12 @@ policy's attention over time for one episode (OUT/attention.png).
 """
 import argparse
 import csv
-import json
 import os
-import select
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from collect import WorkerProc  # noqa: E402
+from worker_pool import WorkerProc, run_tasks  # noqa: E402
 from roslaunchless import REPO  # noqa: E402
 import referee  # noqa: E402
 
@@ -73,54 +71,28 @@ def read_rows(path):
 
 
 def run_group(method, map_name, tasks, args, out, writer, index, bar):
-    """Runs `tasks` (dicts) of one method on one map with args.workers workers."""
-    controller = "navstack" if method == "navstack" else method
-    extra = ["--controller", controller, "--map", map_name]
-    pending = list(tasks)
-    workers = []
+    """Runs `tasks` (dicts) of one method on one map with args.workers workers; an episode
+    that errs is retried once, then recorded with its error."""
+    extra = ["--controller", "navstack" if method == "navstack" else method, "--map", map_name]
     retried = set()
-    try:
-        for wid in range(min(args.workers, len(pending))):
-            workers.append(WorkerProc(f"{method}_{map_name}_{wid}", out, pending[0]["scenario"], args.episode_timeout,
-                                      extra))
-        while pending or any(w.task for w in workers):
-            for w in workers:
-                if w.task is None and pending:
-                    w.send(pending.pop(0))
-            busy = [w for w in workers if w.task]
-            ready, _, _ = select.select([w.proc.stdout for w in busy], [], [], 1.0)
-            for w in list(workers):
-                if w.task is None:
-                    continue
-                result = None
-                hung = time.time() - w.started > args.episode_timeout + 30.0
-                if w.proc.stdout in ready:
-                    line = w.proc.stdout.readline()
-                    result = json.loads(line) if line else {"ok": False, "error": "worker exited", "fatal": True}
-                elif hung or w.proc.poll() is not None:
-                    result = {"ok": False, "error": "worker hung" if hung else "worker exited", "fatal": True}
-                if result is None:
-                    continue
-                task, w.task = w.task, None
-                if not result.get("ok") and task["name"] not in retried:
-                    retried.add(task["name"])
-                    pending.insert(0, task)
-                else:
-                    row = {"method": method, "suite": task["suite"], "name": task["name"], "scenario": task["scenario"],
-                           "bag": task["bag"], "wall_s": result.get("wall_s", ""), "error": result.get("error", "")}
-                    if result.get("ok"):
-                        row.update({k: result.get(k, "") for k in referee.EPISODE_FIELDS})
-                    writer.writerow(row)
-                    index.flush()
-                    bar.update(1)
-                if result.get("fatal"):
-                    w.kill()
-                    workers.remove(w)
-                    first = pending[0]["scenario"] if pending else task["scenario"]
-                    workers.append(WorkerProc(w.wid, out, first, args.episode_timeout, extra))
-    finally:
-        for w in workers:
-            w.kill()
+
+    def start_worker(slot, first_task):
+        return WorkerProc(f"{method}_{map_name}_{slot}", out, first_task["scenario"], args.episode_timeout, extra)
+
+    def handle(task, result, _worker):
+        if not result.get("ok") and task["name"] not in retried:
+            retried.add(task["name"])
+            return [task]
+        row = {"method": method, "suite": task["suite"], "name": task["name"], "scenario": task["scenario"],
+               "bag": task["bag"], "wall_s": result.get("wall_s", ""), "error": result.get("error", "")}
+        if result.get("ok"):
+            row.update({k: result.get(k, "") for k in referee.EPISODE_FIELDS})
+        writer.writerow(row)
+        index.flush()
+        bar.update(1)
+        return None
+
+    run_tasks(list(tasks), start_worker, args.workers, args.episode_timeout + 30.0, handle)
 
 
 def write_summary(rows, out, methods, suites):
@@ -142,7 +114,30 @@ def write_summary(rows, out, methods, suites):
                      f"{s['rg_pct']:.1f} | {s['failures']}/{s['episodes']} | {s['c']} | {s['pc']} | {s['ps']} |")
     with open(os.path.join(out, "table.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
+    write_comparison(summary, out)
     return summary
+
+
+def write_comparison(summary, out):
+    """comparison.md: each of our cells beside the paper's (Table II), "ours / paper". A suite
+    run with fewer episodes than the paper's (--limit) is marked, since the sums (running
+    time, distance, events) then cannot be compared."""
+    import paper_table2
+    lines = ["| Env. | Method | Running time (min) | Distance (m) | Linear vel. (m/s) | RG (%) | F | C | PC | PS |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for s in summary:
+        paper = paper_table2.paper_row(s["suite"], s["method"])
+        if paper is None:
+            continue
+        n_paper = paper_table2.EPISODES[s["suite"]]
+        env = s["suite"] if s["episodes"] == n_paper else f"{s['suite']} ({s['episodes']} of {n_paper})"
+        lines.append(
+            f"| {env} | {TITLES.get(s['method'], s['method'])} | {s['running_time_min']:.1f} / {paper['running_time_min']}"
+            f" | {s['distance_m']:.0f} / {paper['distance_m']:.0f} | {s['linear_vel_mps']:.2f} / {paper['linear_vel_mps']}"
+            f" | {s['rg_pct']:.0f} / {paper['rg_pct']} | {s['failures']} / {paper['failures']} | {s['c']} / {paper['c']}"
+            f" | {s['pc']} / {paper['pc']} | {s['ps']} / {paper['ps']} |")
+    with open(os.path.join(out, "comparison.md"), "w") as f:
+        f.write("Ours / paper (Pokle et al. 2019, Table II).\n\n" + "\n".join(lines) + "\n")
 
 
 def plots(rows, summary, out, suites, methods):
@@ -263,6 +258,7 @@ def main(argv=None):
     plots(rows, summary, out, suites, [m for m in METHODS if m in methods])
     print(f"evaluate: {len(todo)} episodes in {wall / 60:.1f} min wall; {out}/table.md:", flush=True)
     print(open(os.path.join(out, "table.md")).read(), end="")
+    print(f"evaluate: ours beside the paper's Table II: {out}/comparison.md", flush=True)
     return 0
 
 

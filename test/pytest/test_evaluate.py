@@ -1,5 +1,5 @@
 """scripts/evaluate on a folder of one scenario with two methods: the per-episode CSV,
-summary.csv with Table II's columns, table.md, plots, and resuming."""
+summary.csv with Table II's columns, table.md, comparison.md, plots, and resuming."""
 import csv
 import os
 import shutil
@@ -36,6 +36,9 @@ def test_evaluate_folder_two_methods(tmp_path):
     assert abs(float(prop["running_time_min"]) - float(by["proposed"]["duration_s"]) / 60) < 0.01
     table = open(out / "table.md").read().splitlines()
     assert table[0].startswith("| Env. | Method | Running time (min)") and len(table) == 4
+    comparison = open(out / "comparison.md").read()
+    # ours beside the paper's E5 row: "ours / paper", marked as 1 of the paper's 100 episodes
+    assert "| E5 (1 of 100) | Proposed | " in comparison and " | 100 / 93 | " in comparison
     for png in ("bars.png", "attention.png", "trajectory_E5_navstack.png", "trajectory_E5_proposed.png"):
         assert os.path.getsize(out / png) > 5000, png
     again = run("--scenario-dir", str(scen), "--methods", "navstack,proposed", "--workers", "1", "--out", str(out))
