@@ -150,7 +150,10 @@ def lidar_map_cache(data, lidar, scale):
     return out
 
 
-def make_lp(data, spec, gc_state):
+def make_lp(data, spec, gc_state, odom_dropout=0.0):
+    """Stage 2. odom_dropout: the fraction of training samples whose odometry input is set
+    to (0, 0), the value a standing robot reports, so the planner cannot learn to copy the
+    robot's current motion (a stalled robot would then predict staying put)."""
     import torch
     from models import nets
     model = nets.LocalPlanner(spec)
@@ -165,8 +168,11 @@ def make_lp(data, spec, gc_state):
 
     def loss(idx, train):
         b = data.tensors(idx, ("plan", "odom", "people", "people_mask", "future"))
+        odom = b["odom"]
+        if train and odom_dropout > 0.0:
+            odom = odom * (torch.rand(odom.shape[0], 1) >= odom_dropout).to(odom.dtype)
         f_r = model.f_r(torch.from_numpy(cache[idx].astype(np.float32)))
-        local_plan, _ = model.decode(model.plan_features(b["plan"]), f_r, b["odom"], b["people"], b["people_mask"])
+        local_plan, _ = model.decode(model.plan_features(b["plan"]), f_r, odom, b["people"], b["people_mask"])
         return _mse(local_plan, b["future"], scale)
     return Stage("lp", model, model.parameters(), loss, frozen_eval=(model.lidar,))
 
@@ -353,7 +359,7 @@ def _stage_summary(ckpt):
             "final_train_loss": hist[-1]["train"] if hist else None,
             "seconds": round(sum(h["seconds"] for h in hist), 1),
             "samples_per_epoch": ckpt["config"]["samples_per_epoch"] or "all", "lr": ckpt["config"]["lr"],
-            "batch": ckpt["config"]["batch"]}
+            "batch": ckpt["config"]["batch"], "odom_dropout": ckpt["config"].get("odom_dropout", 0.0)}
 
 
 def export_all(ckpts, data, spec, export_dir, training_info):
@@ -412,6 +418,8 @@ def parse_args(argv=None):
     p.add_argument("--stages", default=",".join(STAGES), help="subset of gc,lp,vc,tc (lp needs gc, vc needs lp)")
     p.add_argument("--epochs", default="", help="per stage, e.g. gc=6,lp=20 (defaults %s)" % DEFAULT_EPOCHS)
     p.add_argument("--samples-per-epoch", default="", help="per stage, 0 = all (defaults %s)" % DEFAULT_SAMPLES)
+    p.add_argument("--odom-dropout", type=float, default=0.0,
+                   help="stage lp: fraction of training samples with the odometry input set to (0, 0)")
     p.add_argument("--batch", type=int, default=300)
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--val-fraction", type=float, default=0.1, help="episodes held out for validation")
@@ -481,6 +489,8 @@ def _main(args):
         cfg = {"epochs": epochs[name], "samples_per_epoch": samples[name], "batch": args.batch, "lr": args.lr,
                "seed": args.seed, "val_fraction": args.val_fraction, "val_max": args.val_max,
                "dataset_sha256": digest, "limit_episodes": args.limit_episodes}
+        if name == "lp" and args.odom_dropout > 0.0:
+            cfg["odom_dropout"] = args.odom_dropout  # absent when 0: older checkpoints still resume
         need = {"lp": "gc", "vc": "lp"}.get(name)
         if need:
             if need not in ckpts:
@@ -494,7 +504,7 @@ def _main(args):
             continue
         torch.manual_seed(args.seed * 100 + i)
         if name == "lp":
-            stage = make_lp(data, spec, ckpts["gc"]["best"]["state"])
+            stage = make_lp(data, spec, ckpts["gc"]["best"]["state"], args.odom_dropout)
         elif name == "vc":
             stage, _ = make_vc(data, spec, ckpts["lp"]["best"]["state"])
         else:

@@ -74,6 +74,8 @@ def run_group(method, map_name, tasks, args, out, writer, index, bar):
     """Runs `tasks` (dicts) of one method on one map with args.workers workers; an episode
     that errs is retried once, then recorded with its error."""
     extra = ["--controller", "navstack" if method == "navstack" else method, "--map", map_name]
+    if args.models and method != "navstack":
+        extra += ["--model-dir", os.path.join(os.path.abspath(args.models), method)]
     retried = set()
 
     def start_worker(slot, first_task):
@@ -208,6 +210,8 @@ def main(argv=None):
     p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
     p.add_argument("--out", default=os.path.join(REPO, "results", "evaluation"))
     p.add_argument("--scenario-dir", default=None, help="run every *.yaml of this folder instead of the suites")
+    p.add_argument("--models", default=None, help="folder holding proposed/, gc/, tc/ policies (default: the "
+                   "shipped models/), e.g. scripts/train's OUT/models")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--episode-timeout", type=float, default=300.0, help="wall seconds before a worker counts as hung")
     args = p.parse_args(argv)
@@ -220,6 +224,16 @@ def main(argv=None):
     if args.scenario_dir and not os.path.isdir(args.scenario_dir):
         print(f"evaluate: error: {args.scenario_dir}: no such folder", file=sys.stderr)
         return 2
+    if args.models:
+        sys.path.insert(0, REPO)
+        from models import policy as P
+        for m in methods:
+            if m != "navstack":
+                try:
+                    P.read_card(os.path.join(args.models, m))
+                except P.ModelError as e:
+                    print(f"evaluate: error: --models: {e}", file=sys.stderr)
+                    return 2
     out = os.path.abspath(args.out)
     os.makedirs(os.path.join(out, "bags"), exist_ok=True)
     scenarios = scenario_tasks(args, out)

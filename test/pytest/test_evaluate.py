@@ -52,3 +52,6 @@ def test_evaluate_bad_arguments(tmp_path):
         "evaluate: error: --methods: unknown method 'dwa' (expected navstack, gc, tc, proposed)"
     r = run("--scenario-dir", str(tmp_path / "none"), "--out", str(tmp_path))
     assert r.returncode == 2 and "no such folder" in r.stderr
+    r = run("--models", str(tmp_path / "nomodels"), "--methods", "navstack,proposed", "--out", str(tmp_path))
+    assert r.returncode == 2 and r.stderr.strip() == \
+        f"evaluate: error: --models: {tmp_path / 'nomodels' / 'proposed'}: no such model folder"

@@ -247,3 +247,30 @@ def test_train_refuses_missing_dataset(tmp_path, capsys):
     assert T.main(["--dataset", str(tmp_path / "none.h5"), "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"train: error: {tmp_path / 'none.h5'}: no such dataset (build it with scripts/build_dataset)"]
+
+
+def test_odom_dropout_hides_the_odometry_in_training_only(samples, tmp_path):
+    """--odom-dropout 1.0: the training loss cannot see the odometry (every sample's is set
+    to (0, 0)); validation always sees the real one; 0 leaves it in."""
+    path = str(tmp_path / "tiny.h5")
+    _tiny_dataset(samples, path)
+    data = T.Data(path, 0.25, 0)
+    gc_state = nets.GoalController(SPEC).state_dict()
+    idx = np.arange(16)
+
+    def losses(dropout):
+        torch.manual_seed(0)
+        stage = T.make_lp(data, SPEC, gc_state, odom_dropout=dropout)
+        stage.train_mode(False)  # deterministic forward; `train` only switches the dropout
+        real = data.arrays["odom"].copy()
+        out = []
+        for odom in (real, real + np.float32(0.5)):
+            data.arrays["odom"] = odom
+            with torch.no_grad():
+                out.append((float(stage.loss_fn(idx, True)), float(stage.loss_fn(idx, False))))
+        data.arrays["odom"] = real
+        return out
+    (train_a, val_a), (train_b, val_b) = losses(1.0)
+    assert train_a == train_b and val_a != val_b
+    (train_a, _), (train_b, _) = losses(0.0)
+    assert train_a != train_b
