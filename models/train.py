@@ -15,6 +15,10 @@ configuration, git commit and the dataset's SHA-256, then one line per epoch;
 OUT/curves.png is redrawn after every epoch. At the end the three policies are exported
 (TorchScript + model card, models/policy.py) to --export (default OUT/models).
 
+Stage 2 sets the odometry input to (0, 0) for half of its training samples by default
+(--odom-dropout 0.5, not in the paper): without it the planner learns to copy the robot's
+current motion, and a robot that stalls against an obstacle predicts staying put.
+
 Frozen parts are run once over the dataset and cached in memory (stage 2: the lidar ResNet
 map; stage 3: the local planner's f_r, f_g and L), which makes stages 2 and 3 cheap.
 """
@@ -418,8 +422,9 @@ def parse_args(argv=None):
     p.add_argument("--stages", default=",".join(STAGES), help="subset of gc,lp,vc,tc (lp needs gc, vc needs lp)")
     p.add_argument("--epochs", default="", help="per stage, e.g. gc=6,lp=20 (defaults %s)" % DEFAULT_EPOCHS)
     p.add_argument("--samples-per-epoch", default="", help="per stage, 0 = all (defaults %s)" % DEFAULT_SAMPLES)
-    p.add_argument("--odom-dropout", type=float, default=0.0,
-                   help="stage lp: fraction of training samples with the odometry input set to (0, 0)")
+    p.add_argument("--odom-dropout", type=float, default=0.5,
+                   help="stage lp: fraction of training samples with the odometry input set to (0, 0) "
+                   "(default 0.5, as the shipped proposed policy; 0 = the paper's plain cloning)")
     p.add_argument("--batch", type=int, default=300)
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--val-fraction", type=float, default=0.1, help="episodes held out for validation")
