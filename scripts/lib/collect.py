@@ -25,7 +25,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from roslaunchless import REPO  # noqa: E402
-from worker_pool import WorkerProc, run_tasks  # noqa: E402
+from worker_pool import WorkerProc, read_index, run_tasks  # noqa: E402
 
 SUITES = ["E1", "E2", "E3", "E4"]
 EXPERT_IN_E4 = 518  # 82 (E1-E3) + 518 = 600 expert episodes
@@ -77,13 +77,6 @@ def summary_lines(rows):
                      f"{sum(r['tipped'] == 'True' for r in rs)}, contact events {sum(int(r['contact_events'] or 0) for r in rs)}, "
                      f"PC/episode {mean('pc_events'):.2f}, PS/episode {mean('ps_events'):.2f}")
     return lines
-
-
-def read_index(path):
-    if not os.path.exists(path):
-        return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def done_names(rows):

@@ -17,7 +17,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from worker_pool import WorkerProc, run_tasks  # noqa: E402
+from worker_pool import WorkerProc, read_index, run_tasks  # noqa: E402
 from roslaunchless import REPO  # noqa: E402
 import referee  # noqa: E402
 
@@ -61,13 +61,6 @@ def scenario_tasks(args, out):
             with open(path) as fh:
                 tasks.append((suite, name, path, yaml.safe_load(fh).get("map", "foyer")))
     return tasks
-
-
-def read_rows(path):
-    if not os.path.exists(path):
-        return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def run_group(method, map_name, tasks, args, out, writer, index, bar):
@@ -238,7 +231,7 @@ def main(argv=None):
     os.makedirs(os.path.join(out, "bags"), exist_ok=True)
     scenarios = scenario_tasks(args, out)
     index_path = os.path.join(out, "episodes.csv")
-    rows = read_rows(index_path)
+    rows = read_index(index_path)
     done = {(r["method"], r["name"]) for r in rows if not r["error"]}
     todo = [(m, s) for m in methods for s in scenarios if (m, s[1]) not in done]
     print(f"evaluate: {len(scenarios)} scenarios x {len(methods)} methods, {len(scenarios) * len(methods) - len(todo)} "
@@ -266,7 +259,7 @@ def main(argv=None):
         bar.close()
         index.close()
     wall = time.time() - t0
-    rows = read_rows(index_path)
+    rows = read_index(index_path)
     suites = sorted({r["suite"] for r in rows}, key=lambda s: (len(s), s))
     summary = write_summary(rows, out, [m for m in METHODS if m in methods], suites)
     plots(rows, summary, out, suites, [m for m in METHODS if m in methods])

@@ -7,6 +7,7 @@ notices a worker that died or hung (silent past `hang_after` wall seconds), rest
 and kills every worker (and the nodes each started) when it returns, also on an exception
 or Ctrl-C.
 """
+import csv
 import json
 import os
 import select
@@ -14,6 +15,14 @@ import signal
 import subprocess
 import sys
 import time
+
+
+def read_index(path):
+    """The rows of a run's episode index (CSV written as episodes finish), [] before the first."""
+    if not os.path.exists(path):
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
 
 
 class WorkerProc:
