@@ -63,6 +63,7 @@ Sampling rate of the dataset [2 Hz]
     samples 0.1 s apart are nearly identical (the robot moves <= 6 cm), so 2 Hz keeps the
     dataset five times smaller at little loss; a 5 s label horizon still spans 10 samples.
 """
+import bisect
 import dataclasses
 import functools
 import hashlib
@@ -253,16 +254,25 @@ def _resample_plan(n: int, angle_min: float, angle_increment: float, beams: int,
 
 def _clean_ranges(ranges, range_min, range_max, clip) -> np.ndarray:
     r = np.array(ranges, dtype=np.float32, copy=True).reshape(-1)
+    lo = range_min if range_min is not None and math.isfinite(range_min) else None
+    hi = range_max if range_max is not None and math.isfinite(range_max) and range_max > 0 else None
+    if r.size:
+        # the common case (a healthy scan: every value finite and inside the sensor's
+        # limits) needs only the clip; np.min/max propagate NaN, so any NaN takes the full path
+        r_min, r_max = float(r.min()), float(r.max())
+        if math.isfinite(r_min) and math.isfinite(r_max) and (lo is None or r_min >= lo) \
+                and (hi is None or r_max <= hi):
+            return np.clip(r, np.float32(0.0), np.float32(clip), out=r)
     nan = np.isnan(r)
     neg_inf = np.isneginf(r)
     out = np.where(nan | np.isposinf(r), np.float32(clip), r)
     out = np.where(neg_inf, np.float32(0.0), out)
     with np.errstate(invalid="ignore"):
         finite = np.isfinite(r)
-        if range_min is not None and math.isfinite(range_min):
-            out = np.where(finite & (r < range_min), np.float32(0.0), out)
-        if range_max is not None and math.isfinite(range_max) and range_max > 0:
-            out = np.where(finite & (r > range_max), np.float32(clip), out)
+        if lo is not None:
+            out = np.where(finite & (r < lo), np.float32(0.0), out)
+        if hi is not None:
+            out = np.where(finite & (r > hi), np.float32(clip), out)
     return np.clip(out, 0.0, clip).astype(np.float32)
 
 
@@ -436,6 +446,10 @@ def subgoal_pose_from_path(path_xy, closest_index: int, robot_xy, lookahead: flo
 # --------------------------------------------------------------------------------------
 # H: people history
 
+def _sample_time(sample):
+    return sample[0]
+
+
 class PeopleHistory:
     """Recent positions of tracked people (odom frame) -> H' [P, 2k] in the robot frame.
 
@@ -507,15 +521,12 @@ class PeopleHistory:
         while len(self._frames) > 1 and self._frames[1][0] <= keep_after:
             self._frames.pop(0)
 
-    def _position_at(self, track, t):
-        """Latest sample at or before t; the oldest one when the track starts later."""
-        best = track[0]
-        for sample in track:
-            if sample[0] <= t + self._EPS:
-                best = sample
-            else:
-                break
-        return best[1], best[2]
+    @staticmethod
+    def _sample_at(track, t, end):
+        """Latest sample at or before t among track[:end] (times increase); the oldest one
+        when the track starts later."""
+        i = bisect.bisect_right(track, t + PeopleHistory._EPS, 0, end, key=_sample_time)
+        return track[i - 1] if i else track[0]
 
     def features(self, robot_pose_odom, stamp: float, spec: FeatureSpec = None):
         """(float32[P, 2k] people history in the robot frame, float32[P] mask)."""
@@ -534,15 +545,21 @@ class PeopleHistory:
             return hist, mask
         t_frame = frame[0]
         rows = []
+        rx, ry, ryaw = robot_pose_odom
+        c, s = math.cos(ryaw), math.sin(ryaw)
         for pid in frame[1]:
-            tr = [s for s in self._tracks.get(pid, []) if s[0] <= t_frame + self._EPS]
-            if not tr or abs(tr[-1][0] - t_frame) > self._EPS:
+            track = self._tracks.get(pid, [])
+            end = bisect.bisect_right(track, t_frame + self._EPS, key=_sample_time)  # samples up to the frame
+            if not end or abs(track[end - 1][0] - t_frame) > self._EPS:
                 continue
-            pts = [self._position_at(tr, stamp - j * spec.history_dt) for j in range(k)]
-            local = to_robot_frame(pts, robot_pose_odom)
-            d = math.hypot(local[0, 0], local[0, 1])
+            row = []
+            for j in range(k):
+                _, x, y = self._sample_at(track, stamp - j * spec.history_dt, end)
+                dx, dy = x - rx, y - ry  # to_robot_frame's arithmetic, per point
+                row += (c * dx + s * dy, -s * dx + c * dy)
+            d = math.hypot(row[0], row[1])
             if d <= spec.people_radius:
-                rows.append((d, pid, local.reshape(-1)))
+                rows.append((d, pid, row))
         rows.sort(key=lambda r: (r[0], r[1]))
         for i, (_, _, row) in enumerate(rows[:P]):
             hist[i] = row

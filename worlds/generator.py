@@ -69,6 +69,13 @@ WALK_HALF = (1.5, 5.0)       # m, each end of a walking segment from the crossin
 WALK_SPEED = (0.9, 1.5)      # m/s
 WALK_ANGLES = np.arange(25.0, 155.1, 10.0)   # deg, crossing angles tried at a crossing point
 TIME_LIMIT = 90.0            # s
+# recovery starts (recovery suites): the robot's box (sim RobotConfig) close to an obstacle
+ROBOT_BOX = (0.70, 0.56)     # m, length x width, centred on the robot's origin
+RECOVERY_GAP = (0.08, 0.40)  # m, the robot box's clearance to the obstacle it starts at
+RECOVERY_CLEAR = 0.08        # m, ... and to every other obstacle
+RECOVERY_HEADING = 1.2       # rad, yaw within this of the direction to the obstacle
+RECOVERY_PEOPLE = 1.2        # m, start to static people and to walking segments
+RECOVERY_WALL = 0.55         # m, start to the nearest wall (the box's half diagonal + 0.1)
 SPLITS = ("train", "test")
 
 SCENARIO_KEYS = ("name", "suite", "map", "seed", "time_limit", "start", "goal",
@@ -89,15 +96,33 @@ def _suites_file():
 
 
 def suites():
-    """{name: {map, obstacles, static_people, moving_people, train, test}} in file order."""
+    """{name: {map, obstacles, static_people, moving_people, train, test}} in file order:
+    the paper's Table I."""
     return {k: dict(v) for k, v in _suites_file()["suites"].items()}
 
 
+def recovery_suites():
+    """Training-only suites that are not in the paper (worlds/README.md): a base suite's
+    layout with the robot starting close to an obstacle and facing it."""
+    return {k: dict(v) for k, v in (_suites_file().get("recovery_suites") or {}).items()}
+
+
 def suite_info(suite):
+    """The suite's entry; a recovery suite gets its base suite's counts and map, plus its
+    own train/test counts and ``start: near_obstacle``."""
     s = suites()
-    if suite not in s:
-        raise KeyError("unknown suite %r (known: %s)" % (suite, ", ".join(s)))
-    return s[suite]
+    if suite in s:
+        return s[suite]
+    r = recovery_suites()
+    if suite in r:
+        base = r[suite]["base"]
+        if base not in s:
+            raise KeyError("recovery suite %r: unknown base suite %r" % (suite, base))
+        info = dict(s[base])
+        info.update(r[suite])
+        info["start"] = "near_obstacle"
+        return info
+    raise KeyError("unknown suite %r (known: %s)" % (suite, ", ".join(list(s) + list(r))))
 
 
 def suite_seeds(suite, split):
@@ -732,6 +757,11 @@ def generate(suite, seed, name=None):
                 break
         else:
             continue
+        if info.get("start") == "near_obstacle":
+            placed = _recovery_start(grid, rng, obstacles, statics, walkers, free, goal)
+            if placed is None:
+                continue
+            start, yaw = placed
         scn = {}
         if name:
             scn["name"] = name
@@ -741,6 +771,68 @@ def generate(suite, seed, name=None):
                     "obstacles": obstacles, "people": statics + walkers})
         return scn
     raise RuntimeError("could not generate a scenario for %s seed %d" % (suite, seed))
+
+
+def robot_box_points(x, y, yaw, step=0.05):
+    """Points on the outline of the robot's box at pose (x, y, yaw), every ~step metres."""
+    hl, hw = ROBOT_BOX[0] / 2, ROBOT_BOX[1] / 2
+    corners = [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw), (hl, hw)]
+    local = np.concatenate([segment_points(corners[i], corners[i + 1], step) for i in range(4)])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.stack([x + c * local[:, 0] - s * local[:, 1], y + s * local[:, 0] + c * local[:, 1]], axis=1)
+
+
+def _recovery_start(grid, rng, obstacles, statics, walkers, free, goal):
+    """A start (x, y) and yaw next to one of the obstacles and facing it, where a learned
+    policy tends to end up and the expert must show how to get away (module doc of
+    worlds/README.md, recovery suites). None when no such pose is found."""
+    if not obstacles:
+        return None
+    g_cell = grid.cell(*goal)
+    for _try in range(400):
+        obs = obstacles[rng.integers(len(obstacles))]
+        c = np.asarray(obs["center"], dtype=np.float64)
+        phi = rng.uniform(-math.pi, math.pi)
+        gap = rng.uniform(*RECOVERY_GAP)
+        u = np.array([math.cos(phi), math.sin(phi)])
+        yaw = _r(math.atan2(-u[1], -u[0]) + rng.uniform(-RECOVERY_HEADING, RECOVERY_HEADING))
+        yaw = _r((yaw + math.pi) % (2 * math.pi) - math.pi)
+        # walk out from the obstacle until the box has the wanted clearance
+        for dist in np.arange(obstacle_circumradius(obs) * 0.5, obstacle_circumradius(obs) + 1.0, 0.01):
+            x, y = _r(c[0] + u[0] * dist), _r(c[1] + u[1] * dist)
+            box = robot_box_points(x, y, yaw)
+            if obstacle_distance(obs, box).min() >= gap:
+                break
+        else:
+            continue
+        box = robot_box_points(x, y, yaw)
+        near = obstacle_distance(obs, box).min()
+        if not RECOVERY_GAP[0] <= near <= RECOVERY_GAP[1] + 0.02:
+            continue
+        if any(o is not obs and obstacle_distance(o, box).min() < RECOVERY_CLEAR for o in obstacles):
+            continue
+        # the simulator refuses a start closer than the box's circumradius to any obstacle
+        if any(obstacle_distance(o, [(x, y)])[0] < 0.5 * math.hypot(*ROBOT_BOX) for o in obstacles):
+            continue
+        if not grid.inside(x, y) or grid.clearance_at([(x, y)])[0] < RECOVERY_WALL:
+            continue
+        if not grid.main[grid.cell(x, y)[1], grid.cell(x, y)[0]]:
+            continue
+        if any(math.dist(p["start"], (x, y)) < RECOVERY_PEOPLE for p in statics):
+            continue
+        if any(polyline_distance(walking_polyline(p), [(x, y)])[0] < RECOVERY_PEOPLE for p in walkers):
+            continue
+        # the way out: a point 0.6 m further from the obstacle must be free and lead to the goal
+        ex, ey = x + u[0] * 0.6, y + u[1] * 0.6
+        if not grid.inside(ex, ey):
+            continue
+        e_cell = grid.cell(ex, ey)
+        if not free[e_cell[1], e_cell[0]] or not connected(free, e_cell, g_cell):
+            continue
+        if math.hypot(goal[0] - x, goal[1] - y) < MIN_START_GOAL / 2:
+            continue
+        return (x, y), yaw
+    return None
 
 
 def generate_suite(suite, split, limit=None):

@@ -360,3 +360,92 @@ def test_future_labels_turn_interpolation_and_episode_end():
     assert F.future_pose_labels(poses, 20.0) is None
     gap = [(0.0, 0, 0, 0), (0.1, 0, 0, 0), (3.0, 1, 0, 0), (9.0, 2, 0, 0)]
     assert F.future_pose_labels(gap, 0.1) is None                     # no interpolation across 2.9 s
+
+
+# -- the fast paths give bit-identical inputs to the plain definitions -----------------------
+# The navigation node and the dataset builder share these functions, and the shipped policies
+# were trained on the plain definitions' output: any drift would change what the robot sees.
+
+def _plain_people_features(h, robot_pose_odom, stamp, spec=DEFAULT_SPEC):
+    """The plain definition: filter each track, linear scan for each history time."""
+    P, k = spec.max_people, spec.history_steps
+    hist = np.zeros((P, 2 * k), dtype=np.float32)
+    mask = np.zeros(P, dtype=np.float32)
+    eps = PeopleHistory._EPS
+    frame = None
+    for f in h._frames:
+        if f[0] <= stamp + eps:
+            frame = f
+        else:
+            break
+    if frame is None or stamp - frame[0] > spec.people_max_age:
+        return hist, mask
+    rows = []
+    for pid in frame[1]:
+        tr = [s for s in h._tracks.get(pid, []) if s[0] <= frame[0] + eps]
+        if not tr or abs(tr[-1][0] - frame[0]) > eps:
+            continue
+        pts = []
+        for j in range(k):
+            t, best = stamp - j * spec.history_dt, tr[0]
+            for sample in tr:
+                if sample[0] <= t + eps:
+                    best = sample
+                else:
+                    break
+            pts.append(best[1:])
+        local = F.to_robot_frame(pts, robot_pose_odom)
+        d = math.hypot(local[0, 0], local[0, 1])
+        if d <= spec.people_radius:
+            rows.append((d, pid, local.reshape(-1)))
+    rows.sort(key=lambda r: (r[0], r[1]))
+    for i, (_, _, row) in enumerate(rows[:P]):
+        hist[i], mask[i] = row, 1.0
+    return hist, mask
+
+
+def test_people_features_equal_the_plain_definition_bit_for_bit():
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        h = PeopleHistory()
+        n = int(rng.integers(0, 14))
+        t = 0.0
+        for step in range(int(rng.integers(5, 80))):
+            t += float(rng.choice([0.05, 0.1, 0.1, 0.3]))
+            people = [(i, float(rng.normal(0, 6)), float(rng.normal(0, 6))) for i in range(n)
+                      if rng.random() > 0.15]
+            h.update(t, people)
+            if step % 3 == 0:
+                pose = (float(rng.normal(0, 3)), float(rng.normal(0, 3)), float(rng.uniform(-4, 4)))
+                for stamp in (t, t + 0.04, t + 0.2, t - 0.5):
+                    fast, fmask = h.features(pose, stamp)
+                    plain, pmask = _plain_people_features(h, pose, stamp)
+                    assert np.array_equal(fast, plain) and np.array_equal(fmask, pmask), (trial, step, stamp)
+
+
+def _plain_clean_ranges(ranges, range_min, range_max, clip):
+    r = np.array(ranges, dtype=np.float32, copy=True).reshape(-1)
+    out = np.where(np.isnan(r) | np.isposinf(r), np.float32(clip), r)
+    out = np.where(np.isneginf(r), np.float32(0.0), out)
+    with np.errstate(invalid="ignore"):
+        finite = np.isfinite(r)
+        if range_min is not None and math.isfinite(range_min):
+            out = np.where(finite & (r < range_min), np.float32(0.0), out)
+        if range_max is not None and math.isfinite(range_max) and range_max > 0:
+            out = np.where(finite & (r > range_max), np.float32(clip), out)
+    return np.clip(out, 0.0, clip).astype(np.float32)
+
+
+def test_clean_ranges_fast_path_equals_the_plain_definition():
+    rng = np.random.default_rng(3)
+    healthy = rng.uniform(0.06, 29.0, 1080).astype(np.float32)
+    cases = [healthy, tuple(float(x) for x in healthy), healthy.astype(np.float64)]
+    for bad in (np.nan, np.inf, -np.inf, 0.01, 0.0499, 31.0, 30.001, np.float32(0.05), np.float32(30.0)):
+        r = healthy.copy()
+        r[int(rng.integers(0, 1080))] = bad
+        cases.append(r)
+    for r in cases:
+        for lo, hi in ((0.05, 30.0), (None, None), (0.0, float("inf")), (float("nan"), -1.0)):
+            fast = F._clean_ranges(r, lo, hi, 10.0)
+            plain = _plain_clean_ranges(r, lo, hi, 10.0)
+            assert fast.dtype == np.float32 and np.array_equal(fast, plain), (lo, hi)

@@ -341,3 +341,44 @@ def test_scenario_check_accepts_generated_files(tmp_path):
     assert r.returncode == 0, (r.stdout, r.stderr)
     for p in paths:
         assert "OK " + p in r.stdout.splitlines(), (p, r.stdout, r.stderr)
+
+
+# ----------------------------------------------------------------------------- recovery suites
+
+def test_recovery_suites_are_training_only_and_outside_table_1():
+    r = gen.recovery_suites()
+    assert r and not set(r) & set(gen.suites())
+    for name, v in r.items():
+        info = gen.suite_info(name)
+        base = TABLE_I[v["base"]]
+        assert (info["map"], info["obstacles"], info["static_people"], info["moving_people"]) == base[:4]
+        assert info["test"] == 0 and info["train"] > 0 and info["start"] == "near_obstacle"
+    with pytest.raises(KeyError, match="unknown suite"):
+        gen.suite_info("R99")
+
+
+def test_recovery_starts_face_a_nearby_obstacle_and_can_get_away():
+    for i, seed in enumerate(gen.suite_seeds("R4", "train")[:6]):
+        scn = gen.generate("R4", seed, name=gen.scenario_name("R4", "train", i))
+        assert gen.generate("R4", seed, name=scn["name"]) == scn          # deterministic
+        gen.validate_scenario(scn, scn["name"])
+        x, y, yaw = scn["start"]
+        box = gen.robot_box_points(x, y, yaw)
+        gaps = [gen.obstacle_distance(o, box).min() for o in scn["obstacles"]]
+        assert min(gaps) >= gen.RECOVERY_CLEAR, scn["name"]      # the box is clear of every obstacle
+        radius = 0.5 * math.hypot(*gen.ROBOT_BOX)                 # and the sim_node start check passes
+        assert all(gen.obstacle_distance(o, [(x, y)])[0] >= radius for o in scn["obstacles"]), scn["name"]
+
+        def faced(o, gap):  # 0.08-0.42 m away, and within 1.2 rad of the direction to its centre
+            bearing = math.atan2(o["center"][1] - y, o["center"][0] - x)
+            off = (bearing - yaw + math.pi) % (2 * math.pi) - math.pi
+            return gen.RECOVERY_GAP[0] <= gap <= gen.RECOVERY_GAP[1] + 0.02 and abs(off) <= gen.RECOVERY_HEADING + 0.01
+        assert any(faced(o, gap) for o, gap in zip(scn["obstacles"], gaps)), scn["name"]
+        # no person close by, off the walls, and the goal still reachable past the obstacles
+        for p in scn["people"]:
+            if p.get("static"):
+                assert math.dist(p["start"], (x, y)) >= gen.RECOVERY_PEOPLE
+            else:
+                assert gen.polyline_distance(gen.walking_polyline(p), [(x, y)])[0] >= gen.RECOVERY_PEOPLE
+        grid = gen.load_map(scn["map"])
+        assert grid.clearance_at([(x, y)])[0] >= gen.RECOVERY_WALL

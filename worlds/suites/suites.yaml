@@ -23,3 +23,11 @@ suites:
   E5: {map: foyer, obstacles: 1,  static_people: 1, moving_people: 1, train: 0,    test: 100}
   E6: {map: foyer, obstacles: 8,  static_people: 3, moving_people: 3, train: 0,    test: 50}
   E7: {map: lab,   obstacles: 8,  static_people: 3, moving_people: 3, train: 0,    test: 50}
+
+# Not in the paper: training-only suites whose scenarios are the base suite's (same counts
+# and map, their own seeds) with the robot starting 0.08-0.4 m from an obstacle, facing it
+# (within 1.2 rad). Learned policies that drift into obstacles end up in such states and
+# the expert's demonstrations never visit them; these show the way out. scripts/collect
+# --suites R4 runs them with the expert.
+recovery_suites:
+  R4: {base: E4, train: 400, test: 0}
