@@ -39,15 +39,21 @@ def cmd_list(args):
             v["train"], v["test"], ", ".join(seeds)))
     print("total: %d train, %d test scenarios" % (sum(v["train"] for v in s.values()),
                                                   sum(v["test"] for v in s.values())))
+    for name, v in generator.recovery_suites().items():
+        info = generator.suite_info(name)
+        f = int(first["train"]["first_seed"])
+        print("recovery suite %s (not in Table I, training only): %s layouts, start next to an obstacle; "
+              "%d train scenarios, seeds %d-%d" % (name, v["base"], info["train"], f, f + info["train"] - 1))
     return 0
 
 
 def cmd_generate(args):
     names = list(generator.suites()) if args.suite == "all" else [args.suite]
+    known = list(generator.suites()) + list(generator.recovery_suites())
     for suite in names:
-        if suite not in generator.suites():
+        if suite not in known:
             print("%s: error: unknown suite %r (known: %s, all)"
-                  % (PROG, suite, ", ".join(generator.suites())), file=sys.stderr)
+                  % (PROG, suite, ", ".join(known)), file=sys.stderr)
             return 1
     for suite in names:
         out = args.out or os.path.join(generator.GENERATED_DIR, "%s_%s" % (suite, args.split))

@@ -296,7 +296,9 @@ def test_cli_list():
     for suite, v in TABLE_I.items():
         row = next(l for l in lines if l.startswith(suite + " "))
         assert row.split()[1:7] == [v[0]] + [str(x) for x in v[1:]]
-    assert "1446 train, 300 test" in lines[-1]
+    assert any("1446 train, 300 test" in l for l in lines)
+    # the recovery suite is listed apart from Table I, and generate accepts it
+    assert any(l.startswith("recovery suite R4") and "400 train scenarios" in l for l in lines)
 
 
 def test_cli_generate_and_render(tmp_path):
