@@ -69,6 +69,7 @@ import functools
 import hashlib
 import json
 import math
+import operator
 from typing import Iterable, Optional, Sequence, Tuple
 
 import numpy as np
@@ -446,8 +447,7 @@ def subgoal_pose_from_path(path_xy, closest_index: int, robot_xy, lookahead: flo
 # --------------------------------------------------------------------------------------
 # H: people history
 
-def _sample_time(sample):
-    return sample[0]
+_SAMPLE_TIME = operator.itemgetter(0)  # a track sample is (t, x, y)
 
 
 class PeopleHistory:
@@ -525,7 +525,7 @@ class PeopleHistory:
     def _sample_at(track, t, end):
         """Latest sample at or before t among track[:end] (times increase); the oldest one
         when the track starts later."""
-        i = bisect.bisect_right(track, t + PeopleHistory._EPS, 0, end, key=_sample_time)
+        i = bisect.bisect_right(track, t + PeopleHistory._EPS, 0, end, key=_SAMPLE_TIME)
         return track[i - 1] if i else track[0]
 
     def features(self, robot_pose_odom, stamp: float, spec: FeatureSpec = None):
@@ -549,7 +549,7 @@ class PeopleHistory:
         c, s = math.cos(ryaw), math.sin(ryaw)
         for pid in frame[1]:
             track = self._tracks.get(pid, [])
-            end = bisect.bisect_right(track, t_frame + self._EPS, key=_sample_time)  # samples up to the frame
+            end = bisect.bisect_right(track, t_frame + self._EPS, key=_SAMPLE_TIME)  # samples up to the frame
             if not end or abs(track[end - 1][0] - t_frame) > self._EPS:
                 continue
             row = []

@@ -801,12 +801,11 @@ def _recovery_start(grid, rng, obstacles, statics, walkers, free, goal):
         for dist in np.arange(obstacle_circumradius(obs) * 0.5, obstacle_circumradius(obs) + 1.0, 0.01):
             x, y = _r(c[0] + u[0] * dist), _r(c[1] + u[1] * dist)
             box = robot_box_points(x, y, yaw)
-            if obstacle_distance(obs, box).min() >= gap:
+            near = obstacle_distance(obs, box).min()
+            if near >= gap:
                 break
         else:
             continue
-        box = robot_box_points(x, y, yaw)
-        near = obstacle_distance(obs, box).min()
         if not RECOVERY_GAP[0] <= near <= RECOVERY_GAP[1] + 0.02:
             continue
         if any(o is not obs and obstacle_distance(o, box).min() < RECOVERY_CLEAR for o in obstacles):
