@@ -83,6 +83,7 @@ add_subdirectory(src/social_force)
 add_subdirectory(src/sim)
 add_subdirectory(src/planning)
 add_subdirectory(src/navstack)
+add_subdirectory(src/policy_kernels)
 
 # ---- ROS nodes and tools -----------------------------------------------------------
 add_subdirectory(nodes)

@@ -31,7 +31,7 @@ Choices where the paper and DESIGN.md are silent (also in models/README.md):
 - Network units: ranges / lidar_clip; positions / 5 m; v / 0.6 m/s, w / 1.2 rad/s; angles /
   pi; sub-goal distance / subgoal_clip. L's x, y are predicted / 5 m, its cos, sin as is.
 """
-from typing import Tuple
+from typing import List, Tuple
 
 import torch
 from torch import nn
@@ -185,6 +185,13 @@ class Attention(nn.Module):
         return torch.softmax(self.w2(torch.relu(self.w1(concat))), 1)
 
 
+def weighted_concat(features: List[torch.Tensor], weights: torch.Tensor) -> torch.Tensor:
+    """[w_1 f_1, ..., w_n f_n] (each f_i [B, D], weights [B, n]) -> [B, n D]: the paper's
+    f_c. One stack and one product instead of n slices, n products and a concatenation (the
+    same products, bit for bit; fewer TorchScript ops per call)."""
+    return (torch.stack(features, 1) * weights.unsqueeze(2)).flatten(1)
+
+
 class LocalPlanner(nn.Module):
     """III-B: f_g, f_r, f_h, f_o fused by attention a, head FC 512-256-64 + linear to L."""
 
@@ -214,7 +221,7 @@ class LocalPlanner(nn.Module):
         f_h = self.f_h(people * self.scales.position, people_mask)
         f_o = self.f_o(odom * self.scales.odom)
         a = self.attention(torch.cat([f_g, f_r, f_h, f_o], 1))
-        f_c = torch.cat([a[:, 0:1] * f_g, a[:, 1:2] * f_r, a[:, 2:3] * f_h, a[:, 3:4] * f_o], 1)
+        f_c = weighted_concat([f_g, f_r, f_h, f_o], a)
         out = self.head(f_c).view(-1, self.future_steps, 4)
         return out * self.plan_scale, a
 
@@ -240,7 +247,7 @@ class VelocityController(nn.Module):
                 ) -> Tuple[torch.Tensor, torch.Tensor]:
         f_l = self.f_l(torch.flatten(local_plan * self.plan_scale, 1))
         b = self.attention(torch.cat([f_l, f_r, f_g], 1))
-        f_v = torch.cat([b[:, 0:1] * f_l, b[:, 1:2] * f_r, b[:, 2:3] * f_g], 1)
+        f_v = weighted_concat([f_l, f_r, f_g], b)
         return self.head(f_v) * self.scales.cmd, b
 
 

@@ -22,6 +22,9 @@ import numpy as np
 from models import features as F
 
 CARD_VERSION = 1
+# the deployed model (float16 weights) may differ from the trained float32 one by this much,
+# in the outputs' units (m/s, rad/s, m, attention weights); above it the export fails
+FLOAT16_TOLERANCE = 0.02
 BATCH1_PARITY_SAMPLES = 64   # export also checks this many samples one call each (batch 1)
 POLICY_FILE = "policy.pt"
 CARD_FILE = "card.json"
@@ -113,13 +116,19 @@ def max_abs_diff(a, b) -> float:
 
 def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], card_extra: dict,
            spec: F.FeatureSpec = None, repo: Optional[str] = None) -> dict:
-    """Scripts `model` (eval mode), saves policy.pt + card.json in out_dir, returns the card.
-    The parity of eager and TorchScript outputs on `samples` goes into the card; above 1e-5
-    the export fails."""
+    """Deploys a trained `model` (models/deploy.py: float16 weights, fused kernels), scripts
+    it, saves policy.pt + card.json in out_dir, returns the card. Two figures go into the
+    card: the parity of the eager and TorchScript deployed model on `samples` (above 1e-5
+    the export fails) and the deployed model's largest difference from the trained float32
+    one (above FLOAT16_TOLERANCE the export fails)."""
     import torch
-    from models import nets
+    from models import deploy, nets
     spec = spec or F.FeatureSpec()
-    model = model.eval()
+    trained = model.eval()
+    try:
+        model = deploy.deployable(trained)
+    except deploy.OpsError as e:
+        raise ModelError(str(e))
     os.makedirs(out_dir, exist_ok=True)
     scripted = torch.jit.script(model)
     path = os.path.join(out_dir, POLICY_FILE)
@@ -135,9 +144,13 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
         for i in range(min(BATCH1_PARITY_SAMPLES, args[0].shape[0])):
             one = loaded(*(a[i:i + 1] for a in args))
             parity = max(parity, max_abs_diff([b[i:i + 1] for b in batched], one))
+        float16_diff = max_abs_diff(trained(*args), batched)
     if not parity <= 1e-5:
         os.remove(tmp)
         raise ModelError(f"{path}: TorchScript differs from the eager model by {parity:g} (> 1e-5)")
+    if not float16_diff <= FLOAT16_TOLERANCE:
+        os.remove(tmp)
+        raise ModelError(f"{path}: float16 weights change the outputs by {float16_diff:g} (> {FLOAT16_TOLERANCE})")
     os.replace(tmp, path)
     card = {
         "card_version": CARD_VERSION,
@@ -145,7 +158,9 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
         "file": POLICY_FILE,
         "file_sha256": file_sha256(path),
         "file_bytes": os.path.getsize(path),
-        "parameters": nets.parameter_count(model),
+        "parameters": nets.parameter_count(trained),
+        "deploy_format": deploy.DEPLOY_FORMAT,
+        "float16_max_abs_diff": float16_diff,
         "inputs": [{"name": n, "shape": INPUT_DOC[n][0], "units": INPUT_DOC[n][1], "source": INPUT_DOC[n][2]}
                    for n in INPUTS[method]],
         "outputs": [{"name": n, "shape": OUTPUT_DOC[n][0], "units": OUTPUT_DOC[n][1], "meaning": OUTPUT_DOC[n][2]}
@@ -207,6 +222,7 @@ def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str
     torch.jit.freeze (weights inlined, BatchNorm folded into the convolutions): about 30%
     faster per call on this CPU, outputs within 1e-6 of the file's (tested)."""
     import torch
+    from models import deploy
     spec = spec or F.FeatureSpec()
     card = read_card(model_dir)
     card_path = os.path.join(model_dir, CARD_FILE)
@@ -219,6 +235,10 @@ def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str
     if file_sha256(path) != card["file_sha256"]:
         raise ModelError(f"{path}: SHA-256 differs from its card's file_sha256 (file replaced or damaged)")
     try:
+        deploy.load_ops()   # the deployed models call torch.ops.dln.*
+    except deploy.OpsError as e:
+        raise ModelError(str(e))
+    try:
         module = torch.jit.load(path, map_location="cpu")
     except (RuntimeError, ValueError) as e:
         raise ModelError(f"{path}: not a loadable TorchScript file ({str(e).splitlines()[0]})")
@@ -229,7 +249,11 @@ def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str
 
 
 def eager_from_scripted(scripted, method: str, spec: F.FeatureSpec = None):
-    """An eager model with the weights of a TorchScript policy (for parity checks)."""
+    """An eager model with the weights of a TorchScript policy (for parity checks): the
+    deployed form (models/deploy.py) for a deployed file, models.nets for a float32 one."""
+    from models import deploy
     model = build_eager(method, spec)
+    if deploy.is_deployed(scripted):
+        model = deploy.deployable(model)
     model.load_state_dict(scripted.state_dict())
     return model.eval()

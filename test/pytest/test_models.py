@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from models import deploy
 from models import features as F
 from models import nets
 from models import policy as P
@@ -176,11 +177,16 @@ def test_stage2_starts_from_stage1_lidar_weights(trained):
     assert any(not torch.equal(fresh[k], v) for k, v in gc_lidar.items() if v.dtype.is_floating_point)
     # the rest of the planner did train
     assert not torch.equal(lp["best"]["state"]["f_g.0.weight"], fresh["f_g.0.weight"])
-    # the exported proposed policy carries the same lidar weights
+    # the exported proposed policy carries the same lidar weights (deployed: BatchNorm folded
+    # into the convolutions, models/deploy.py)
     scripted, card = P.load_policy(os.path.join(trained["out"], "models", "proposed"))
     sd = scripted.state_dict()
-    for k, v in gc_lidar.items():
-        assert torch.equal(sd["planner." + k], v), k
+    stage1 = nets.LidarResNet(SPEC.beams)
+    stage1.load_state_dict({k[len("lidar."):]: v for k, v in gc_lidar.items()})
+    folded = deploy.FusedLidarResNet(stage1.eval()).state_dict()
+    assert len(folded) == 10
+    for k, v in folded.items():
+        assert torch.equal(sd["planner.lidar." + k], v), k
     assert set(card["training"]["stages"]) == {"gc", "lp", "vc"}
 
 

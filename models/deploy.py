@@ -1,0 +1,154 @@
+"""The deployed form of a trained network: what models/*/policy.pt holds.
+
+At batch 1 (the robot) the policies are memory-bound: 4.6 M linear weights, 17.6 MB in
+float32, stream from memory on every call (this CPU's L3 holds 8 MB), and torch runs the
+lidar ResNet's small 1-D convolutions through a generic im2col path. ``deployable`` turns a
+trained model (models.nets, float32, eval mode) into the same network computed by the C++
+kernels of src/policy_kernels (TorchScript operators ``torch.ops.dln.*``):
+- every Linear keeps its weight as float16 (half the bytes; products and sums stay float32)
+  and runs ``dln::linear_f16``, with the ReLU that follows it fused;
+- every lidar ResNet has its BatchNorms folded into the convolutions and runs
+  ``dln::stem_conv_maxpool`` (conv 7/3 + ReLU + max-pool), ``dln::conv1d_k3`` (conv 3 +
+  bias + skip + ReLU) and ``dln::avg_pool3_flatten``.
+The modules' own forward code (attention, PointNet's masking, heads) is unchanged: only
+their layers are swapped. Weight rounding to float16 changes the outputs by about 1e-4
+(measured at export and written into the model card as ``float16_max_abs_diff``); the
+kernels themselves agree with torch's float32 operators on the rounded weights to 1e-5
+(test_deploy.py).
+
+The operators live in build/lib/libdln_torch_ops.so (scripts/setup builds it); ``load_ops``
+loads it once per process, before any deployed model is scripted or loaded.
+"""
+import copy
+import os
+from typing import Optional
+
+import torch
+from torch import nn
+
+from models import nets
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+OPS_LIBRARY = "libdln_torch_ops.so"
+DEPLOY_FORMAT = "float16-linear+fused-lidar/1"   # written into model cards
+
+
+class OpsError(Exception):
+    """The kernel library is missing or unloadable (one line naming the file)."""
+
+
+def ops_library_path() -> str:
+    build = os.environ.get("DLN_BUILD_DIR") or os.path.join(REPO, "build")
+    return os.path.join(build, "lib", OPS_LIBRARY)
+
+
+def load_ops(path: Optional[str] = None) -> str:
+    """Registers torch.ops.dln.* in this process (idempotent); returns the library path."""
+    path = path or ops_library_path()
+    if _ops_loaded():
+        return path
+    if not os.path.exists(path):
+        raise OpsError(f"{path}: policy kernel library missing (build it with scripts/setup)")
+    try:
+        torch.ops.load_library(path)
+    except (OSError, RuntimeError) as e:
+        raise OpsError(f"{path}: cannot load the policy kernel library ({str(e).splitlines()[0]})")
+    return path
+
+
+def _ops_loaded() -> bool:
+    try:
+        torch.ops.dln.linear_f16
+        return True
+    except (RuntimeError, AttributeError):
+        return False
+
+
+class HalfLinear(nn.Module):
+    """A trained Linear (+ the ReLU after it) with its weight stored as float16."""
+
+    def __init__(self, linear: nn.Linear, relu: bool):
+        super().__init__()
+        self.relu = relu
+        self.register_buffer("weight", linear.weight.detach().to(torch.float16).contiguous())
+        bias = linear.bias.detach() if linear.bias is not None else torch.zeros(linear.out_features)
+        self.register_buffer("bias", bias.to(torch.float32).clone())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.ops.dln.linear_f16(x, self.weight, self.bias, self.relu)
+
+
+def fold_batchnorm(conv: nn.Conv1d, bn: nn.BatchNorm1d):
+    """(weight, bias) of conv followed by bn in eval mode, as one convolution."""
+    scale = bn.weight.detach() / torch.sqrt(bn.running_var.detach() + bn.eps)
+    weight = conv.weight.detach() * scale.view(-1, 1, 1)
+    bias = bn.bias.detach() - bn.running_mean.detach() * scale
+    if conv.bias is not None:
+        bias = bias + conv.bias.detach() * scale
+    return weight.contiguous().float(), bias.contiguous().float()
+
+
+class FusedLidarResNet(nn.Module):
+    """nets.LidarResNet (eval mode) on the fused kernels: same input (ranges in network
+    units, [B, beams]) and output ([B, 2560] for 1080 beams)."""
+
+    def __init__(self, lidar: nets.LidarResNet):
+        super().__init__()
+        if lidar.conv.kernel_size != (7,) or lidar.conv.stride != (3,) or lidar.conv.padding != (3,):
+            raise ValueError("FusedLidarResNet: the stem must be conv 7, stride 3, padding 3")
+        self.out_dim = lidar.out_dim
+        for prefix, conv, bn in [("stem", lidar.conv, lidar.bn),
+                                 ("b1c1", lidar.block1.conv1, lidar.block1.bn1),
+                                 ("b1c2", lidar.block1.conv2, lidar.block1.bn2),
+                                 ("b2c1", lidar.block2.conv1, lidar.block2.bn1),
+                                 ("b2c2", lidar.block2.conv2, lidar.block2.bn2)]:
+            w, b = fold_batchnorm(conv, bn)
+            self.register_buffer(prefix + "_weight", w)
+            self.register_buffer(prefix + "_bias", b)
+
+    def forward(self, r: torch.Tensor) -> torch.Tensor:
+        x = torch.ops.dln.stem_conv_maxpool(r, self.stem_weight, self.stem_bias)
+        y = torch.ops.dln.conv1d_k3(x, self.b1c1_weight, self.b1c1_bias, None, True)
+        x = torch.ops.dln.conv1d_k3(y, self.b1c2_weight, self.b1c2_bias, x, True)
+        y = torch.ops.dln.conv1d_k3(x, self.b2c1_weight, self.b2c1_bias, None, True)
+        x = torch.ops.dln.conv1d_k3(y, self.b2c2_weight, self.b2c2_bias, x, True)
+        return torch.ops.dln.avg_pool3_flatten(x)
+
+
+def _convert_sequential(seq: nn.Sequential) -> nn.Sequential:
+    items = list(seq)
+    layers = []
+    i = 0
+    while i < len(items):
+        m = items[i]
+        if isinstance(m, nn.Linear):
+            relu = i + 1 < len(items) and isinstance(items[i + 1], nn.ReLU)
+            layers.append(HalfLinear(m, relu))
+            i += 2 if relu else 1
+            continue
+        layers.append(_convert_sequential(m) if isinstance(m, nn.Sequential) else _convert(m))
+        i += 1
+    return nn.Sequential(*layers)
+
+
+def _convert(module: nn.Module) -> nn.Module:
+    if isinstance(module, nets.LidarResNet):
+        return FusedLidarResNet(module)
+    if isinstance(module, nn.Sequential):
+        return _convert_sequential(module)
+    if isinstance(module, nn.Linear):
+        return HalfLinear(module, relu=False)
+    for name, child in list(module.named_children()):
+        setattr(module, name, _convert(child))
+    return module
+
+
+def deployable(model: nn.Module) -> nn.Module:
+    """A deployed copy of a trained model (the model itself is left as it is)."""
+    load_ops()
+    return _convert(copy.deepcopy(model).eval()).eval()
+
+
+def is_deployed(module) -> bool:
+    """True for a (scripted or eager) model that holds float16 linear weights."""
+    return any(b.dtype == torch.float16 for b in module.buffers())

@@ -1,0 +1,108 @@
+// TorchScript operators over the policy kernels (torch.ops.dln.*), loaded by
+// models/deploy.py with torch.ops.load_library. Thin: checks dtypes and shapes, hands raw
+// pointers to dln::kernels, and turns KernelError into a Python-visible error.
+#include <ATen/ATen.h>
+#include <torch/library.h>
+
+#include "dln/policy_kernels/kernels.hpp"
+
+namespace {
+
+namespace K = dln::kernels;
+
+void check_float(const at::Tensor& t, const char* name) {
+  TORCH_CHECK(t.scalar_type() == at::kFloat, "dln: ", name, " must be float32, got ", t.scalar_type());
+  TORCH_CHECK(t.device().is_cpu(), "dln: ", name, " must be on the CPU");
+}
+
+// x [..., in] float32; weight [out, in] float16; bias [out] float32 -> [..., out]
+at::Tensor linear_f16(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias, bool relu) {
+  check_float(x, "x");
+  check_float(bias, "bias");
+  TORCH_CHECK(weight.scalar_type() == at::kHalf && weight.dim() == 2, "dln: weight must be a 2-D float16 tensor");
+  const int64_t out = weight.size(0), in = weight.size(1);
+  TORCH_CHECK(x.dim() >= 1 && x.size(-1) == in, "dln: x's last size ", x.size(-1), " differs from weight's ", in);
+  TORCH_CHECK(bias.dim() == 1 && bias.size(0) == out, "dln: bias must have ", out, " values");
+  const at::Tensor xc = x.contiguous(), wc = weight.contiguous(), bc = bias.contiguous();
+  std::vector<int64_t> shape(x.sizes().begin(), x.sizes().end());
+  shape.back() = out;
+  at::Tensor y = at::empty(shape, x.options());
+  const int64_t rows = in ? xc.numel() / in : 0;
+  if (rows == 0) return y;
+  K::linear_f16(xc.data_ptr<float>(), static_cast<int>(rows), static_cast<int>(in),
+                reinterpret_cast<const uint16_t*>(wc.data_ptr<at::Half>()), bc.data_ptr<float>(),
+                static_cast<int>(out), relu, y.data_ptr<float>());
+  return y;
+}
+
+// x [B, c_in, L]; weight [c_out, c_in, 3]; bias [c_out]; residual [B, c_out, L] or None
+at::Tensor conv1d_k3(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias,
+                     const c10::optional<at::Tensor>& residual, bool relu) {
+  check_float(x, "x");
+  check_float(weight, "weight");
+  check_float(bias, "bias");
+  TORCH_CHECK(x.dim() == 3, "dln: conv1d_k3 x must be [B, C, L]");
+  TORCH_CHECK(weight.dim() == 3 && weight.size(2) == 3 && weight.size(1) == x.size(1),
+              "dln: conv1d_k3 weight must be [c_out, ", x.size(1), ", 3]");
+  const int64_t batch = x.size(0), c_in = x.size(1), length = x.size(2), c_out = weight.size(0);
+  TORCH_CHECK(bias.dim() == 1 && bias.size(0) == c_out, "dln: conv1d_k3 bias must have ", c_out, " values");
+  at::Tensor res;
+  if (residual.has_value()) {
+    res = residual->contiguous();
+    check_float(res, "residual");
+    TORCH_CHECK(res.dim() == 3 && res.size(0) == batch && res.size(1) == c_out && res.size(2) == length,
+                "dln: conv1d_k3 residual must be [", batch, ", ", c_out, ", ", length, "]");
+  }
+  const at::Tensor xc = x.contiguous(), wc = weight.contiguous(), bc = bias.contiguous();
+  at::Tensor y = at::empty({batch, c_out, length}, x.options());
+  for (int64_t b = 0; b < batch; ++b) {
+    K::conv1d_k3(xc.data_ptr<float>() + b * c_in * length, static_cast<int>(c_in), static_cast<int>(length),
+                 wc.data_ptr<float>(), bc.data_ptr<float>(), static_cast<int>(c_out),
+                 res.defined() ? res.data_ptr<float>() + b * c_out * length : nullptr, relu,
+                 y.data_ptr<float>() + b * c_out * length);
+  }
+  return y;
+}
+
+// ranges [B, L]; weight [c_out, 1, 7] or [c_out, 7]; bias [c_out] -> [B, c_out, pooled]
+at::Tensor stem_conv_maxpool(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias) {
+  check_float(x, "x");
+  check_float(weight, "weight");
+  check_float(bias, "bias");
+  TORCH_CHECK(x.dim() == 2 && x.size(1) >= 7, "dln: stem x must be [B, L] with L >= 7");
+  const int64_t c_out = weight.size(0);
+  TORCH_CHECK(weight.numel() == c_out * 7, "dln: stem weight must be [c_out, 1, 7]");
+  TORCH_CHECK(bias.dim() == 1 && bias.size(0) == c_out, "dln: stem bias must have ", c_out, " values");
+  const int64_t batch = x.size(0), length = x.size(1);
+  const int64_t pooled = K::stem_pooled_length(static_cast<int>(length));
+  const at::Tensor xc = x.contiguous(), wc = weight.contiguous(), bc = bias.contiguous();
+  at::Tensor y = at::empty({batch, c_out, pooled}, x.options());
+  for (int64_t b = 0; b < batch; ++b) {
+    K::stem_conv_maxpool(xc.data_ptr<float>() + b * length, static_cast<int>(length), wc.data_ptr<float>(),
+                         bc.data_ptr<float>(), static_cast<int>(c_out), y.data_ptr<float>() + b * c_out * pooled);
+  }
+  return y;
+}
+
+// x [B, C, L] -> [B, C * (L / 3)]: average pool 3/3, flattened (the ResNet's output map)
+at::Tensor avg_pool3_flatten(const at::Tensor& x) {
+  check_float(x, "x");
+  TORCH_CHECK(x.dim() == 3 && x.size(2) >= 3, "dln: avg_pool3_flatten x must be [B, C, L] with L >= 3");
+  const int64_t batch = x.size(0), channels = x.size(1), length = x.size(2), pooled = length / 3;
+  const at::Tensor xc = x.contiguous();
+  at::Tensor y = at::empty({batch, channels * pooled}, x.options());
+  for (int64_t b = 0; b < batch; ++b) {
+    K::avg_pool3(xc.data_ptr<float>() + b * channels * length, static_cast<int>(channels), static_cast<int>(length),
+                 y.data_ptr<float>() + b * channels * pooled);
+  }
+  return y;
+}
+
+}  // namespace
+
+TORCH_LIBRARY(dln, m) {
+  m.def("linear_f16(Tensor x, Tensor weight, Tensor bias, bool relu) -> Tensor", &linear_f16);
+  m.def("conv1d_k3(Tensor x, Tensor weight, Tensor bias, Tensor? residual, bool relu) -> Tensor", &conv1d_k3);
+  m.def("stem_conv_maxpool(Tensor x, Tensor weight, Tensor bias) -> Tensor", &stem_conv_maxpool);
+  m.def("avg_pool3_flatten(Tensor x) -> Tensor", &avg_pool3_flatten);
+}

@@ -1,0 +1,155 @@
+// The policy kernels against plain float64 definitions, on both code paths; the float16
+// conversions against the CPU's own (F16C) on every half value and on random floats.
+#include <gtest/gtest.h>
+#include <immintrin.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "dln/policy_kernels/kernels.hpp"
+
+namespace K = dln::kernels;
+
+namespace {
+
+std::vector<float> randoms(size_t n, uint32_t seed, float scale = 1.0f) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> normal(0.0f, scale);
+  std::vector<float> v(n);
+  for (auto& x : v) x = normal(rng);
+  return v;
+}
+
+const K::Path kPaths[] = {K::Path::kAuto, K::Path::kScalar};
+
+__attribute__((target("f16c"))) float cpu_half_to_float(uint16_t h) { return _cvtsh_ss(h); }
+__attribute__((target("f16c"))) uint16_t cpu_float_to_half(float f) {
+  return static_cast<uint16_t>(_cvtss_sh(f, _MM_FROUND_TO_NEAREST_INT));
+}
+
+}  // namespace
+
+TEST(PolicyKernels, HalfConversionsMatchTheCpu) {
+  if (!K::simd_available()) GTEST_SKIP() << "no F16C on this CPU";
+  for (uint32_t h = 0; h < 65536; ++h) {
+    const float mine = K::half_to_float(static_cast<uint16_t>(h)), cpu = cpu_half_to_float(static_cast<uint16_t>(h));
+    if (std::isnan(cpu)) {
+      EXPECT_TRUE(std::isnan(mine)) << h;
+    } else {
+      EXPECT_EQ(mine, cpu) << h;
+    }
+  }
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<uint32_t> bits;
+  for (int i = 0; i < 200000; ++i) {
+    uint32_t b = bits(rng);
+    // spread over the exponents where halves live (subnormal to overflow), and beyond
+    b = (b & 0x807fffffu) | (((b >> 23) % 48u + 95u) << 23);
+    float f;
+    std::memcpy(&f, &b, sizeof f);
+    ASSERT_EQ(K::float_to_half(f), cpu_float_to_half(f)) << f;
+  }
+  EXPECT_EQ(K::float_to_half(65520.0f), 0x7c00);  // rounds up to infinity
+  EXPECT_EQ(K::float_to_half(-0.0f), 0x8000);
+}
+
+TEST(PolicyKernels, LinearF16EqualsTheDefinition) {
+  for (int rows : {1, 2, 3, 5}) {
+    for (int in : {2, 20, 37, 128, 2560}) {
+      const int out = 13;
+      const auto x = randoms(static_cast<size_t>(rows) * in, 1 + in), w = randoms(static_cast<size_t>(out) * in, 2, 0.1f);
+      const auto b = randoms(out, 3);
+      std::vector<uint16_t> h(w.size());
+      for (size_t i = 0; i < w.size(); ++i) h[i] = K::float_to_half(w[i]);
+      for (bool relu : {false, true}) {
+        for (auto path : kPaths) {
+          std::vector<float> y(static_cast<size_t>(rows) * out, NAN);
+          K::linear_f16(x.data(), rows, in, h.data(), b.data(), out, relu, y.data(), path);
+          for (int n = 0; n < rows; ++n) {
+            for (int o = 0; o < out; ++o) {
+              double ref = b[o];
+              for (int i = 0; i < in; ++i) ref += double(K::half_to_float(h[o * in + i])) * x[n * in + i];
+              if (relu) ref = std::max(ref, 0.0);
+              ASSERT_NEAR(y[n * out + o], ref, 1e-5 * (1.0 + std::sqrt(double(in))))
+                  << "rows " << rows << " in " << in << " o " << o << " relu " << relu;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(PolicyKernels, Conv1dK3EqualsTheDefinition) {
+  for (int length : {1, 5, 8, 23, 24, 120, 121}) {
+    for (int c_out : {1, 4, 6, 64}) {
+      const int c_in = 5;
+      const auto x = randoms(static_cast<size_t>(c_in) * length, 10 + length);
+      const auto w = randoms(static_cast<size_t>(c_out) * c_in * 3, 11, 0.3f), b = randoms(c_out, 12);
+      const auto res = randoms(static_cast<size_t>(c_out) * length, 13);
+      for (bool with_residual : {false, true}) {
+        for (auto path : kPaths) {
+          std::vector<float> y(static_cast<size_t>(c_out) * length, NAN);
+          K::conv1d_k3(x.data(), c_in, length, w.data(), b.data(), c_out, with_residual ? res.data() : nullptr, true,
+                       y.data(), path);
+          for (int o = 0; o < c_out; ++o) {
+            for (int t = 0; t < length; ++t) {
+              double ref = b[o] + (with_residual ? res[o * length + t] : 0.0);
+              for (int c = 0; c < c_in; ++c)
+                for (int k = 0; k < 3; ++k) {
+                  const int s = t + k - 1;
+                  if (s >= 0 && s < length) ref += double(w[(o * c_in + c) * 3 + k]) * x[c * length + s];
+                }
+              ASSERT_NEAR(y[o * length + t], std::max(ref, 0.0), 1e-5) << "length " << length << " o " << o << " t " << t;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(PolicyKernels, StemConvMaxpoolEqualsTheDefinition) {
+  for (int length : {7, 30, 100, 1080}) {
+    const int c_out = 16;
+    const auto x = randoms(length, 20 + length), w = randoms(c_out * 7, 21), b = randoms(c_out, 22);
+    const int pooled = K::stem_pooled_length(length);
+    ASSERT_EQ(K::stem_conv_length(1080), 360);
+    ASSERT_EQ(K::stem_pooled_length(1080), 120);
+    for (auto path : kPaths) {
+      std::vector<float> y(static_cast<size_t>(c_out) * pooled, NAN);
+      K::stem_conv_maxpool(x.data(), length, w.data(), b.data(), c_out, y.data(), path);
+      for (int o = 0; o < c_out; ++o) {
+        for (int q = 0; q < pooled; ++q) {
+          double best = -1e30;
+          for (int p = 3 * q; p < 3 * q + 3; ++p) {
+            double s = b[o];
+            for (int k = 0; k < 7; ++k) {
+              const int i = 3 * p + k - 3;
+              if (i >= 0 && i < length) s += double(w[o * 7 + k]) * x[i];
+            }
+            best = std::max(best, s);
+          }
+          ASSERT_NEAR(y[o * pooled + q], std::max(best, 0.0), 1e-5) << "length " << length << " o " << o << " q " << q;
+        }
+      }
+    }
+  }
+}
+
+TEST(PolicyKernels, AvgPoolAndBadSizes) {
+  const std::vector<float> x = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14};  // 2 channels x 7
+  std::vector<float> y(4);
+  K::avg_pool3(x.data(), 2, 7, y.data());
+  EXPECT_FLOAT_EQ(y[0], 2.0f);
+  EXPECT_FLOAT_EQ(y[1], 5.0f);
+  EXPECT_FLOAT_EQ(y[2], 9.0f);   // channel 2 starts at 8: (8 + 9 + 10) / 3
+  EXPECT_FLOAT_EQ(y[3], 12.0f);
+  std::vector<uint16_t> w(4);
+  EXPECT_THROW(K::linear_f16(x.data(), 1, 0, w.data(), nullptr, 2, false, y.data()), K::KernelError);
+  EXPECT_THROW(K::conv1d_k3(x.data(), 1, 0, x.data(), x.data(), 1, nullptr, false, y.data()), K::KernelError);
+  EXPECT_THROW(K::stem_conv_maxpool(x.data(), 6, x.data(), x.data(), 1, y.data()), K::KernelError);
+  EXPECT_THROW(K::avg_pool3(nullptr, 1, 3, y.data()), K::KernelError);
+}

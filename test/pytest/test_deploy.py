@@ -1,0 +1,146 @@
+"""models/deploy.py and the torch.ops.dln kernels (src/policy_kernels) on real samples.
+
+The kernels must compute exactly what torch's float32 operators compute on the same
+(float16-rounded) weights, on the robot's batch-1 path and batched; the deployed model must
+stay within the export's float16 tolerance of the trained one and keep its masking; the
+shipped policies must be deployed; a missing kernel library must be one clear line.
+"""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from torch.nn import functional as TF
+
+from models import deploy
+from models import features as F
+from models import nets
+from models import policy as P
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+SAMPLES = os.path.join(HERE, "data", "policy_samples.npz")
+SPEC = F.FeatureSpec()
+
+
+@pytest.fixture(scope="module")
+def samples():
+    d = dict(np.load(SAMPLES))
+    d.pop("feature_fingerprint")
+    return {k: v.astype(np.float32) for k, v in d.items()}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ops():
+    return deploy.load_ops()
+
+
+def _trained_like(model):
+    """Random weights with non-trivial BatchNorm statistics (a fresh model's are 0 and 1,
+    which would hide a wrong fold)."""
+    torch.manual_seed(1)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm1d):
+            m.running_mean.uniform_(-0.5, 0.5)
+            m.running_var.uniform_(0.5, 2.0)
+            m.weight.data.uniform_(0.5, 1.5)
+            m.bias.data.uniform_(-0.2, 0.2)
+    return model.eval()
+
+
+def test_linear_kernel_equals_torch_on_the_rounded_weights():
+    torch.manual_seed(0)
+    for rows in (1, 3, 6):
+        for inp, out in ((20, 32), (2560, 512), (37, 5)):
+            x = torch.randn(rows, inp)
+            w = (torch.randn(out, inp) * 0.05).half()
+            b = torch.randn(out)
+            for relu in (False, True):
+                ref = TF.linear(x, w.float(), b)
+                ref = torch.relu(ref) if relu else ref
+                got = torch.ops.dln.linear_f16(x, w, b, relu)
+                assert got.shape == ref.shape and torch.allclose(got, ref, atol=1e-5, rtol=0), (rows, inp, relu)
+    # leading dimensions are kept ([B, P, in] -> [B, P, out]: the batched PointNet)
+    x3 = torch.randn(2, 4, 20)
+    w3 = torch.randn(5, 20).half()
+    assert torch.allclose(torch.ops.dln.linear_f16(x3, w3, torch.zeros(5), False), TF.linear(x3, w3.float()),
+                          atol=1e-5, rtol=0)
+    with pytest.raises(RuntimeError, match="float16"):
+        torch.ops.dln.linear_f16(torch.randn(1, 4), torch.randn(3, 4), torch.zeros(3), False)
+    with pytest.raises(RuntimeError, match="differs from weight"):
+        torch.ops.dln.linear_f16(torch.randn(1, 5), torch.randn(3, 4).half(), torch.zeros(3), False)
+
+
+def test_lidar_kernels_equal_the_eval_mode_resnet(samples):
+    lidar = _trained_like(nets.LidarResNet(SPEC.beams))
+    fused = deploy.FusedLidarResNet(lidar)
+    r = torch.from_numpy(samples["ranges"]) / SPEC.lidar_clip
+    with torch.no_grad():
+        ref = lidar(r)
+        assert torch.allclose(fused(r), ref, atol=1e-5, rtol=0)
+        for i in (0, 17):
+            assert torch.allclose(fused(r[i:i + 1]), ref[i:i + 1], atol=1e-5, rtol=0)
+    # each kernel on its own against torch's operators
+    x = torch.randn(2, 64, 120)
+    w, b = torch.randn(64, 64, 3) * 0.1, torch.randn(64)
+    ref = torch.relu(TF.conv1d(x, w, b, padding=1) + x)
+    assert torch.allclose(torch.ops.dln.conv1d_k3(x, w, b, x, True), ref, atol=1e-5, rtol=0)
+    assert torch.allclose(torch.ops.dln.conv1d_k3(x, w, b, None, False), TF.conv1d(x, w, b, padding=1),
+                          atol=1e-5, rtol=0)
+    w7, b7 = torch.randn(64, 1, 7), torch.randn(64)
+    ref = TF.max_pool1d(torch.relu(TF.conv1d(r[:3].unsqueeze(1), w7, b7, stride=3, padding=3)), 3, 3)
+    assert torch.allclose(torch.ops.dln.stem_conv_maxpool(r[:3].contiguous(), w7, b7), ref, atol=1e-5, rtol=0)
+    assert torch.allclose(torch.ops.dln.avg_pool3_flatten(x), torch.flatten(TF.avg_pool1d(x, 3, 3), 1),
+                          atol=1e-6, rtol=0)
+    with pytest.raises(RuntimeError, match="residual"):
+        torch.ops.dln.conv1d_k3(x, w, b, torch.zeros(2, 64, 7), True)
+
+
+def test_deployed_policy_stays_close_and_keeps_the_mask(samples):
+    model = _trained_like(nets.ProposedPolicy(nets.LocalPlanner(SPEC), nets.VelocityController(SPEC)))
+    dep = deploy.deployable(model)
+    assert deploy.is_deployed(dep) and not deploy.is_deployed(model)
+    assert all(b.dtype == torch.float16 for n, b in dep.named_buffers() if n.endswith(".weight")
+               and "lidar" not in n)
+    args = P.input_tensors("proposed", samples)
+    with torch.no_grad():
+        ref, got = model(*args), dep(*args)
+        assert P.max_abs_diff(ref, got) <= P.FLOAT16_TOLERANCE
+        assert P.max_abs_diff(ref, got) > 0          # the weights really are rounded
+        # batch 1 (the robot's path) gives the batch's rows
+        for i in range(0, len(args[0]), 9):
+            one = dep(*(a[i:i + 1] for a in args))
+            assert P.max_abs_diff([x[i:i + 1] for x in got], one) <= 1e-5
+        # junk in padded people rows changes nothing
+        people, mask = args[3].clone(), args[4]
+        people[mask < 0.5] = 7.0
+        padded = dep(args[0], args[1], args[2], people, mask)
+    for x, y in zip(got, padded):
+        assert torch.equal(x, y)
+    # scripting keeps it (the ops are TorchScript operators), frozen too
+    scripted = torch.jit.freeze(torch.jit.script(dep))
+    with torch.no_grad():
+        assert P.max_abs_diff(scripted(*args), got) <= 1e-5
+
+
+def test_shipped_policies_are_deployed():
+    for method in P.METHODS:
+        module, card = P.load_policy(os.path.join(REPO, "models", method), method=method)
+        assert card["deploy_format"] == deploy.DEPLOY_FORMAT, method
+        assert 0 < card["float16_max_abs_diff"] <= P.FLOAT16_TOLERANCE, method
+        assert deploy.is_deployed(module), method
+        assert card["file_bytes"] <= 25e6
+
+
+def test_missing_kernel_library_is_one_line(tmp_path):
+    env = dict(os.environ, DLN_BUILD_DIR=str(tmp_path))
+    code = ("import sys; sys.path.insert(0, %r)\n"
+            "from models import policy as P\n"
+            "try:\n    P.load_policy(%r)\nexcept P.ModelError as e:\n    print('ERR', e)\n") % (
+                REPO, os.path.join(REPO, "models", "gc"))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    lines = out.stdout.strip().splitlines()
+    assert lines == [f"ERR {tmp_path}/lib/{deploy.OPS_LIBRARY}: policy kernel library missing "
+                     f"(build it with scripts/setup)"], out.stdout + out.stderr
