@@ -23,6 +23,7 @@ from models import features as F
 from models import policy as P
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ATTENTION_NAMES = ("a_g", "a_r", "a_h", "a_o", "b_l", "b_r", "b_g")   # proposed: a over 4 features, b over 3
 
 
 @dataclasses.dataclass
@@ -134,15 +135,15 @@ class DeepNavigator:
             arrays["people"], arrays["people_mask"] = people[None], mask[None]
         with self._torch.no_grad():
             out = self.module(*P.input_tensors(self.method, arrays))
-        cmd = out[0][0].numpy().astype(np.float64)
-        if not np.all(np.isfinite(cmd)):
+        # plain Python floats from here on: numpy's per-call overhead on 2-element arrays
+        # (isfinite, clip) cost more than the arithmetic
+        v, w = out[0][0].tolist()
+        if not (math.isfinite(v) and math.isfinite(w)):
             return Decision(0.0, 0.0, "non-finite output")
-        v = float(np.clip(cmd[0], -self.safety.max_v, self.safety.max_v))
-        w = float(np.clip(cmd[1], -self.safety.max_w, self.safety.max_w))
-        decision = Decision(v, w, "ok")
+        max_v, max_w = self.safety.max_v, self.safety.max_w
+        decision = Decision(min(max(v, -max_v), max_v), min(max(w, -max_w), max_w), "ok")
         if self.method == "proposed":
             decision.local_plan = out[1][0].numpy().astype(np.float64)
-            a, b = out[2][0].numpy(), out[3][0].numpy()
-            decision.attention = {"a_g": float(a[0]), "a_r": float(a[1]), "a_h": float(a[2]), "a_o": float(a[3]),
-                                  "b_l": float(b[0]), "b_r": float(b[1]), "b_g": float(b[2])}
+            a, b = out[2][0].tolist(), out[3][0].tolist()
+            decision.attention = dict(zip(ATTENTION_NAMES, a + b))
         return decision
