@@ -76,9 +76,6 @@ class DeepNavigator:
         torch.set_num_threads(max(1, threads))
         self._torch = torch
         self.module, self.card = P.load_policy(self.model_dir, self.spec, method=method, frozen=True)
-        # files exported before the split have forward only: prepare_scan then does nothing
-        self.split = all(hasattr(self.module, m) for m in P.SPLIT_METHODS)
-        self._scan_ahead = None   # (scan stamp, ranges, outside beams, scan features) of prepare_scan
         self.people = F.PeopleHistory(self.spec)
         self.people_seen = False
         self.outside_beams = None  # model beams outside the sensor's field of view (warn once)
@@ -87,22 +84,6 @@ class DeepNavigator:
         """A new episode or goal: forget the people."""
         self.people.reset()
         self.people_seen = False
-        self._scan_ahead = None
-
-    def _lidar(self, scan: Scan):
-        return F.lidar_input(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max,
-                             self.spec, return_outside=True)
-
-    def prepare_scan(self, scan: Scan):
-        """Runs the scan's half of the policy now (lockstep: the scan is in, the tick's
-        other inputs are still on their way); decide() on the same scan then runs only the
-        other half. The result is the same as without it, bit for bit."""
-        if not self.split:
-            return
-        ranges, outside = self._lidar(scan)
-        with self._torch.no_grad():
-            features = self.module.scan_features(self._torch.as_tensor(ranges[None]))
-        self._scan_ahead = (scan.stamp, ranges, outside, features)
 
     def update_people(self, stamp: float, people_odom: Sequence[Tuple[int, float, float]]):
         """A tracker message: (id, x, y) per person in the odom frame."""
@@ -138,8 +119,8 @@ class DeepNavigator:
         if goal_map is not None and math.hypot(goal_map[0] - robot_map[0], goal_map[1] - robot_map[1]) \
                 <= self.safety.goal_tolerance:
             return Decision(0.0, 0.0, "goal")
-        ahead = self._scan_ahead if self._scan_ahead is not None and self._scan_ahead[0] == scan.stamp else None
-        ranges, outside = (ahead[1], ahead[2]) if ahead is not None else self._lidar(scan)
+        ranges, outside = F.lidar_input(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min,
+                                        scan.range_max, self.spec, return_outside=True)
         self.outside_beams = outside
         arrays = {"ranges": ranges[None]}
         if self.method in ("proposed", "tc"):
@@ -152,9 +133,8 @@ class DeepNavigator:
             arrays["odom"] = F.odom_input(*odom_vw)[None]
             people, mask = self.people.features(robot_odom, scan.stamp)
             arrays["people"], arrays["people_mask"] = people[None], mask[None]
-        tensors = P.input_tensors(self.method, arrays)
         with self._torch.no_grad():
-            out = self.module.from_scan(ahead[3], *tensors[1:]) if ahead is not None else self.module(*tensors)
+            out = self.module(*P.input_tensors(self.method, arrays))
         # plain Python floats from here on: numpy's per-call overhead on 2-element arrays
         # (isfinite, clip) cost more than the arithmetic
         v, w = out[0][0].tolist()

@@ -19,11 +19,6 @@ Outputs:
   (x m, y m, cos, sin at t+1..t+5 s in the robot frame); attention a [B, 4] over
   (f_g, f_r, f_h, f_o), b [B, 3] over (f_l, f_r, f_g).
 
-Each policy (GoalController, TrajectoryController, ProposedPolicy) also exports its forward
-in two halves, ``scan_features(ranges)`` and ``from_scan(features, <the other inputs>)``:
-the navigation node runs the scan's half as soon as the scan arrives, while the tick's
-other inputs are still on their way (forward is exactly from_scan(scan_features(...))).
-
 Choices where the paper and DESIGN.md are silent (also in models/README.md):
 - The lidar ResNet (Pfeiffer et al. 2017) ends in the flattened 40 x 64 map (2560 values),
   which Pfeiffer's Goal Controller concatenates with the goal. f_r in R^512 of the local
@@ -128,17 +123,10 @@ class GoalController(nn.Module):
         self.lidar = LidarResNet(spec.beams)
         self.head = nn.Sequential(_mlp([self.lidar.out_dim + 3, 1024, 1024, 512]), Linear(512, 2))
 
-    @torch.jit.export
-    def scan_features(self, ranges: torch.Tensor) -> torch.Tensor:
-        return self.lidar(ranges * self.scales.lidar)
-
-    @torch.jit.export
-    def from_scan(self, r: torch.Tensor, subgoal: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
-        out = self.head(torch.cat([r, subgoal * self.scales.subgoal], 1))
-        return out * self.scales.cmd, torch.zeros(r.shape[0], 0, dtype=r.dtype, device=r.device)
-
     def forward(self, ranges: torch.Tensor, subgoal: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
-        return self.from_scan(self.scan_features(ranges), subgoal)
+        r = self.lidar(ranges * self.scales.lidar)
+        out = self.head(torch.cat([r, subgoal * self.scales.subgoal], 1))
+        return out * self.scales.cmd, torch.zeros(ranges.shape[0], 0, dtype=ranges.dtype, device=ranges.device)
 
 
 class TrajectoryController(nn.Module):
@@ -152,18 +140,11 @@ class TrajectoryController(nn.Module):
         self.head = nn.Sequential(_mlp([self.lidar.out_dim + 2 * spec.plan_points, 1024, 1024, 512]),
                                   Linear(512, 2))
 
-    @torch.jit.export
-    def scan_features(self, ranges: torch.Tensor) -> torch.Tensor:
-        return self.lidar(ranges * self.scales.lidar)
-
-    @torch.jit.export
-    def from_scan(self, r: torch.Tensor, plan: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
+    def forward(self, ranges: torch.Tensor, plan: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
+        r = self.lidar(ranges * self.scales.lidar)
         g = torch.flatten(plan, 1) * self.scales.position
         out = self.head(torch.cat([r, g], 1))
-        return out * self.scales.cmd, torch.zeros(r.shape[0], 0, dtype=r.dtype, device=r.device)
-
-    def forward(self, ranges: torch.Tensor, plan: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
-        return self.from_scan(self.scan_features(ranges), plan)
+        return out * self.scales.cmd, torch.zeros(ranges.shape[0], 0, dtype=ranges.dtype, device=ranges.device)
 
 
 class PeoplePointNet(nn.Module):
@@ -279,21 +260,13 @@ class ProposedPolicy(nn.Module):
         self.planner = planner
         self.controller = controller
 
-    @torch.jit.export
-    def scan_features(self, ranges: torch.Tensor) -> torch.Tensor:
-        return self.planner.lidar_features(ranges)
-
-    @torch.jit.export
-    def from_scan(self, f_r: torch.Tensor, plan: torch.Tensor, odom: torch.Tensor, people: torch.Tensor,
-                  people_mask: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    def forward(self, ranges: torch.Tensor, plan: torch.Tensor, odom: torch.Tensor, people: torch.Tensor,
+                people_mask: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         f_g = self.planner.plan_features(plan)
+        f_r = self.planner.lidar_features(ranges)
         local_plan, a = self.planner.decode(f_g, f_r, odom, people, people_mask)
         cmd, b = self.controller(local_plan, f_r, f_g)
         return cmd, local_plan, a, b
-
-    def forward(self, ranges: torch.Tensor, plan: torch.Tensor, odom: torch.Tensor, people: torch.Tensor,
-                people_mask: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        return self.from_scan(self.scan_features(ranges), plan, odom, people, people_mask)
 
 
 def parameter_count(module: nn.Module) -> int:

@@ -27,7 +27,6 @@ CARD_VERSION = 1
 FLOAT16_TOLERANCE = 0.02
 BATCH1_PARITY_SAMPLES = 64   # export also checks this many samples one call each (batch 1)
 POLICY_FILE = "policy.pt"
-SPLIT_METHODS = ("scan_features", "from_scan")   # forward in two halves (models/nets.py)
 CARD_FILE = "card.json"
 METHODS = ("proposed", "gc", "tc")
 INPUTS = {
@@ -245,9 +244,7 @@ def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str
         raise ModelError(f"{path}: not a loadable TorchScript file ({str(e).splitlines()[0]})")
     module.eval()
     if frozen:
-        # keep the two halves of forward (nets: scan_features, from_scan) where the file has them
-        halves = [m for m in SPLIT_METHODS if hasattr(module, m)]
-        module = torch.jit.freeze(module, preserved_attrs=halves)
+        module = torch.jit.freeze(module)
     return module, card
 
 

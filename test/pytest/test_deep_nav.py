@@ -144,35 +144,3 @@ def test_frozen_policy_matches_the_file(models, samples):
         args = P.input_tensors(method, samples)
         with torch.no_grad():
             assert P.max_abs_diff(plain(*args), frozen(*args)) <= 1e-5
-
-
-@pytest.mark.parametrize("method", P.METHODS)
-def test_scan_ahead_gives_the_same_decision(models, method):
-    """prepare_scan (the node runs it when the scan arrives before the rest of the tick)
-    changes nothing in the decision, bit for bit; another scan's features are not used."""
-    nav = D.DeepNavigator(method, models[method])
-    assert nav.split
-    nav.update_people(10.0, [(3, 1.5, 0.4), (4, 2.0, -1.0)])
-    scan = _scan(value=2.5)
-    scan.ranges[200:260] = 0.9
-    plain = _decide(nav, scan=scan)
-    nav.prepare_scan(scan)
-    ahead = _decide(nav, scan=scan)
-    assert ahead.reason == plain.reason == "ok"
-    assert (ahead.v, ahead.w) == (plain.v, plain.w)
-    if method == "proposed":
-        assert np.array_equal(ahead.local_plan, plain.local_plan) and ahead.attention == plain.attention
-    nav.prepare_scan(_scan(stamp=9.9, value=1.0))      # an older scan's features ...
-    late = _decide(nav, scan=scan)                      # ... are ignored for this one
-    assert (late.v, late.w) == (plain.v, plain.w)
-
-
-def test_policy_halves_compose_to_forward(models, samples):
-    for method in P.METHODS:
-        module, _ = P.load_policy(models[method], method=method, frozen=True)
-        args = P.input_tensors(method, samples)
-        with torch.no_grad():
-            whole = module(*args)
-            halves = module.from_scan(module.scan_features(args[0]), *args[1:])
-        for x, y in zip(whole, halves):
-            assert torch.equal(x, y), method
