@@ -1,6 +1,5 @@
 """models.deep_nav: the deep controller's inputs and safety rules, without ROS."""
 import math
-import os
 
 import numpy as np
 import pytest
@@ -11,15 +10,7 @@ from models import features as F
 from models import nets
 from models import policy as P
 
-HERE = os.path.dirname(os.path.abspath(__file__))
 SPEC = F.FeatureSpec()
-
-
-@pytest.fixture(scope="module")
-def samples():
-    d = dict(np.load(os.path.join(HERE, "data", "policy_samples.npz")))
-    d.pop("feature_fingerprint")
-    return {k: v.astype(np.float32) for k, v in d.items()}
 
 
 def _export(tmp_path_factory, samples, method, bias=None, name=None):

@@ -9,7 +9,6 @@ import os
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 import torch
 from torch.nn import functional as TF
@@ -21,15 +20,7 @@ from models import policy as P
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
-SAMPLES = os.path.join(HERE, "data", "policy_samples.npz")
 SPEC = F.FeatureSpec()
-
-
-@pytest.fixture(scope="module")
-def samples():
-    d = dict(np.load(SAMPLES))
-    d.pop("feature_fingerprint")
-    return {k: v.astype(np.float32) for k, v in d.items()}
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -19,15 +19,7 @@ from models import train as T
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
-SAMPLES = os.path.join(HERE, "data", "policy_samples.npz")
 SPEC = F.FeatureSpec()
-
-
-@pytest.fixture(scope="module")
-def samples():
-    d = dict(np.load(SAMPLES))
-    assert str(d.pop("feature_fingerprint")) == SPEC.fingerprint()
-    return {k: v.astype(np.float32) if v.dtype != np.int32 else v for k, v in d.items()}
 
 
 def _t(samples, names, idx=slice(None)):
