@@ -114,6 +114,15 @@ def max_abs_diff(a, b) -> float:
     return worst
 
 
+def _require_ops():
+    """Loads the policy kernels (torch.ops.dln) or raises ModelError naming the library."""
+    from models import deploy
+    try:
+        deploy.load_ops()
+    except deploy.OpsError as e:
+        raise ModelError(str(e))
+
+
 def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], card_extra: dict,
            spec: F.FeatureSpec = None, repo: Optional[str] = None) -> dict:
     """Deploys a trained `model` (models/deploy.py: float16 weights, fused kernels), scripts
@@ -125,10 +134,8 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
     from models import deploy, nets
     spec = spec or F.FeatureSpec()
     trained = model.eval()
-    try:
-        model = deploy.deployable(trained)
-    except deploy.OpsError as e:
-        raise ModelError(str(e))
+    _require_ops()
+    model = deploy.deployable(trained)
     os.makedirs(out_dir, exist_ok=True)
     scripted = torch.jit.script(model)
     path = os.path.join(out_dir, POLICY_FILE)
@@ -219,10 +226,9 @@ def check_spec(card: dict, card_path: str, spec: F.FeatureSpec):
 
 def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str] = None, frozen: bool = False):
     """(TorchScript module in eval mode, card) of a policy folder, or ModelError. frozen:
-    torch.jit.freeze (weights inlined, BatchNorm folded into the convolutions): about 30%
-    faster per call on this CPU, outputs within 1e-6 of the file's (tested)."""
+    torch.jit.freeze (weights inlined as constants), outputs within 1e-5 of the file's
+    (tested)."""
     import torch
-    from models import deploy
     spec = spec or F.FeatureSpec()
     card = read_card(model_dir)
     card_path = os.path.join(model_dir, CARD_FILE)
@@ -234,10 +240,7 @@ def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str
         raise ModelError(f"{path}: TorchScript file missing (named by {card_path})")
     if file_sha256(path) != card["file_sha256"]:
         raise ModelError(f"{path}: SHA-256 differs from its card's file_sha256 (file replaced or damaged)")
-    try:
-        deploy.load_ops()   # the deployed models call torch.ops.dln.*
-    except deploy.OpsError as e:
-        raise ModelError(str(e))
+    _require_ops()   # the deployed models call torch.ops.dln.*
     try:
         module = torch.jit.load(path, map_location="cpu")
     except (RuntimeError, ValueError) as e:

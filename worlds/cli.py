@@ -24,26 +24,23 @@ def _rel(path):
 
 def cmd_list(args):
     s = generator.suites()
-    first = generator._suites_file()["seeds"]
     print("%-5s %-6s %4s %4s %4s %6s %5s  %s" % ("suite", "map", "G", "SP", "MP", "train",
                                                    "test", "seeds"))
     for name, v in s.items():
         seeds = []
         for split in generator.SPLITS:
-            n = int(v[split])
-            if n:
-                f = int(first[split]["first_seed"])
-                seeds.append("%s %d-%d" % (split, f, f + n - 1))
+            split_seeds = generator.suite_seeds(name, split)
+            if split_seeds:
+                seeds.append("%s %d-%d" % (split, split_seeds[0], split_seeds[-1]))
         print("%-5s %-6s %4d %4d %4d %6d %5d  %s" % (
             name, v["map"], v["obstacles"], v["static_people"], v["moving_people"],
             v["train"], v["test"], ", ".join(seeds)))
     print("total: %d train, %d test scenarios" % (sum(v["train"] for v in s.values()),
                                                   sum(v["test"] for v in s.values())))
     for name, v in generator.recovery_suites().items():
-        info = generator.suite_info(name)
-        f = int(first["train"]["first_seed"])
+        train = generator.suite_seeds(name, "train")
         print("recovery suite %s (not in Table I, training only): %s layouts, start next to an obstacle; "
-              "%d train scenarios, seeds %d-%d" % (name, v["base"], info["train"], f, f + info["train"] - 1))
+              "%d train scenarios, seeds %d-%d" % (name, v["base"], len(train), train[0], train[-1]))
     return 0
 
 
