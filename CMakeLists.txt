@@ -13,6 +13,15 @@ set(PYTHON_EXE /usr/bin/python3)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ROS REQUIRED IMPORTED_TARGET roscpp rosconsole roscpp_serialization rostime tf2_ros tf2_geometry_msgs)
+# rosbag_storage.pc requires a pluginlib.pc that Debian's (ROS 2) pluginlib-dev lacks: link
+# the libraries by hand, with pluginlib's headers where librosbag-storage-dev put them.
+find_library(ROSBAG_STORAGE_LIB rosbag_storage REQUIRED)
+find_library(TOPIC_TOOLS_LIB topic_tools REQUIRED)
+find_library(CONSOLE_BRIDGE_LIB console_bridge REQUIRED)
+add_library(dln_rosbag INTERFACE)
+target_include_directories(dln_rosbag SYSTEM INTERFACE /usr/include/pluginlib /usr/include/class_loader
+                           /usr/include/ament_index_cpp /usr/include/rcpputils /usr/include/rcutils)
+target_link_libraries(dln_rosbag INTERFACE ${ROSBAG_STORAGE_LIB} ${TOPIC_TOOLS_LIB} ${CONSOLE_BRIDGE_LIB})
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 pkg_check_modules(YAMLCPP REQUIRED IMPORTED_TARGET yaml-cpp)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
@@ -84,6 +93,7 @@ add_subdirectory(src/sim)
 add_subdirectory(src/planning)
 add_subdirectory(src/navstack)
 add_subdirectory(src/policy_kernels)
+add_subdirectory(src/recording)
 
 # ---- ROS nodes and tools -----------------------------------------------------------
 add_subdirectory(nodes)

@@ -42,15 +42,17 @@ def main(argv=None):
     arrivals = {"scan": [], "cmd": []}
 
     def stamp(kind):
-        def cb(_type, _buff):
+        def cb(_raw):
             with lock:
                 arrivals[kind].append(time.perf_counter())
         return cb
     worker = None
     try:
         worker = Worker(os.path.join(args.out, "logs"), scenario, "foyer", 2.0, args.method, args.model_dir)
-        worker.recorder.listen("/scan", stamp("scan"))
-        worker.recorder.listen("/cmd_vel", stamp("cmd"))
+        import rospy
+        hints = dict(queue_size=100, tcp_nodelay=True)
+        rospy.Subscriber("/scan", rospy.AnyMsg, stamp("scan"), **hints)   # raw: arrival times only
+        rospy.Subscriber("/cmd_vel", rospy.AnyMsg, stamp("cmd"), **hints)
         latencies, rtfs, missed = [], [], 0
         for i in range(args.episodes):
             with lock:

@@ -16,16 +16,9 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from roslaunchless import REPO, Stack, StackError  # noqa: E402
 
-RECORDED = ["/scan", "/odom", "/tf", "/tf_static", "/tracked_persons", "/global_plan", "/global_plan/sampled",
-            "/global_plan/subgoal", "/cmd_vel", "/sim/state", "/sim/episode", "/clock", "/map"]
-DEEP_RECORDED = ["/local_plan", "/attention", "/deep_nav/markers"]
 DEEP_METHODS = ("proposed", "gc", "tc")
 MAP_DIR = os.path.join(REPO, "worlds", "maps")
-
-def _decode(raw):
-    msg = raw[3]()
-    msg.deserialize(raw[1])
-    return msg
+RECORDER = "/recorder"   # episode_recorder_node: its ~topics are every topic an episode bag holds
 
 
 def log(*args):
@@ -34,37 +27,38 @@ def log(*args):
 
 class EpisodeRunner:
     """Runs episodes on a graph that is already up (sim paused between episodes, planner,
-    controller): sends the goal, starts the episode with sim/load_scenario, waits for its
-    end, and returns the referee's metrics of the episode's messages (and writes its bag).
-    Used by Worker (its own master and nodes) and by the rostest scenario checks (nodes
-    from the .test file)."""
+    controller, episode_recorder_node): sends the goal, starts the episode with
+    sim/load_scenario, waits for its end, has the recorder write the episode's bag, and
+    returns the referee's metrics of that bag. Used by Worker (its own master and nodes) and
+    by the rostest scenario checks (nodes from the .test file)."""
 
-    def __init__(self, topics, controller, alive=None):
+    def __init__(self, controller, alive=None, recorder=RECORDER):
         import rospy
         from geometry_msgs.msg import PoseStamped
         from deep_local_nav.msg import EpisodeEvent, PlannerStatus
-        from deep_local_nav.srv import LoadScenario
-        from episode_recorder import EpisodeRecorder
+        from deep_local_nav.srv import LoadScenario, RecordEpisode
         self.rospy = rospy
         self.PoseStamped = PoseStamped
         self.EpisodeEvent = EpisodeEvent
         self.alive = alive or (lambda: None)
-        self.recorder = EpisodeRecorder(topics)
         self.events = {}
         self.status = None
-        # sim/episode is also recorded: one subscription per topic and process, so listen raw.
-        self.recorder.listen("/sim/episode", self._on_event_bytes)
+        rospy.Subscriber("/sim/episode", EpisodeEvent, self._on_event, queue_size=100)
         rospy.Subscriber("/global_plan/status", PlannerStatus, self._on_status, queue_size=100)
         self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
         rospy.wait_for_service("/sim/load_scenario", timeout=30.0)
         self.load = rospy.ServiceProxy("/sim/load_scenario", LoadScenario, persistent=True)
+        try:
+            rospy.wait_for_service(recorder + "/record_episode", timeout=30.0)
+        except rospy.ROSException:
+            raise StackError(f"no episode recorder: {recorder}/record_episode did not appear within 30 s "
+                             "(start episode_recorder_node as 'recorder')") from None
+        self.record = rospy.ServiceProxy(recorder + "/record_episode", RecordEpisode, persistent=True)
         self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 60.0,
                    f"the planner and {controller} to subscribe the goal")
         time.sleep(1.5)  # their other subscriptions connect asynchronously; a missed tick costs a deadline
 
-    def _on_event_bytes(self, _msg_type, buff):
-        e = self.EpisodeEvent()
-        e.deserialize(buff)
+    def _on_event(self, e):
         self.events[(e.episode, e.event)] = e
 
     def _on_status(self, s):
@@ -79,9 +73,10 @@ class EpisodeRunner:
             time.sleep(0.002)
 
     def run(self, scenario_path, goal_xy, episode_timeout, bag=None):
-        """One episode of the scenario file; {"ok": False, "error"} when the sim refuses it."""
+        """One episode of the scenario file; {"ok": False, "error"} when the sim refuses it.
+        Without `bag`, the episode's bag is a temporary file, removed once scored."""
+        import tempfile
         from deep_local_nav.msg import PlannerStatus
-        rospy = self.rospy
         goal = self.PoseStamped()
         goal.header.frame_id = "map"
         goal.pose.position.x, goal.pose.position.y = goal_xy[0], goal_xy[1]
@@ -99,37 +94,36 @@ class EpisodeRunner:
         started = (reply.episode, self.EpisodeEvent.STARTED)
         self._wait(lambda: ended in self.events and started in self.events, episode_timeout, "the episode to end")
         end_event, start_event = self.events[ended], self.events[started]
-        start, end = start_event.header.stamp, end_event.header.stamp
-        expected_states = end_event.ticks + 1
-        self._wait(lambda: self.recorder.count("/sim/state", start, end) >= expected_states, 5.0,
-                   "the recorder to receive the episode's last tick")
-        time.sleep(0.02)  # the command answering the last tick
-        latched, messages = self.recorder.take(start, end + rospy.Duration(0.05))
-        size = self.recorder.write(bag, latched, messages) if bag else 0
-        metrics = self._metrics(latched, messages)
+        path = bag
+        if path is None:
+            fd, path = tempfile.mkstemp(prefix="dln_episode_", suffix=".bag")
+            os.close(fd)
+        try:
+            # every tick's /sim/state within 5 s; then 20 ms for the command answering the last
+            # tick, which is filed 1 us after it (within end + 50 ms)
+            written = self.record(start_event.header.stamp, end_event.header.stamp, end_event.ticks + 1, 5.0, 0.02,
+                                  0.05, path, "lz4")
+            if not written.ok:
+                raise StackError(written.message)
+            metrics = self._metrics(path)
+        finally:
+            if bag is None and os.path.exists(path):
+                os.remove(path)
         return {"ok": True, "outcome": end_event.outcome, "duration_s": round(end_event.duration, 2),
-                "ticks": end_event.ticks, "bag": bag, "bag_bytes": size, "wall_s": round(time.time() - wall0, 2),
-                **metrics}
+                "ticks": end_event.ticks, "bag": bag, "bag_bytes": written.bytes if bag else 0,
+                "wall_s": round(time.time() - wall0, 2), **metrics}
 
-    def _metrics(self, latched, messages):
-        """The referee's metrics (scripts/lib/referee.py) of the episode's messages, plus the
+    @staticmethod
+    def _metrics(path):
+        """The referee's metrics (scripts/lib/referee.py) of the episode's bag, plus the
         simulator's contact count."""
         import referee
-        decoded = []
-        last_state = None
-        for topic, (_, raw) in latched.items():
-            if topic in referee.TOPICS:
-                decoded.append((topic, _decode(raw)))
-        for _, topic, raw in messages:
-            if topic in referee.TOPICS:
-                msg = _decode(raw)
-                decoded.append((topic, msg))
-                if topic == "/sim/state":
-                    last_state = msg
-        if last_state is None:
+        decoded = referee.read_bag(path)
+        states = [msg for topic, msg in decoded if topic == "/sim/state"]
+        if not states:
             return {}
         m = referee.score_messages(decoded)
-        m["contact_events"] = last_state.contact_events
+        m["contact_events"] = states[-1].contact_events
         return m
 
 
@@ -157,11 +151,10 @@ class Worker:
             self.stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params)
         else:
             raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
+        self.stack.node(RECORDER.lstrip("/"), "episode_recorder_node")
         import rospy
         rospy.init_node("episode_worker", anonymous=True, disable_signals=True)
-        self.runner = EpisodeRunner(RECORDED + (DEEP_RECORDED if controller in DEEP_METHODS else []),
-                                    controller, alive=self.stack.check_alive)
-        self.recorder = self.runner.recorder
+        self.runner = EpisodeRunner(controller, alive=self.stack.check_alive)
 
     def pids(self):
         return [p.pid for _, p, _ in self.stack.procs]

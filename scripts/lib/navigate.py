@@ -187,7 +187,8 @@ def main(argv=None):
         if args.gui:
             worker.stack.start("rviz", ["rviz", "-d", os.path.join(REPO, "scripts", "rviz", "deep_local_nav.rviz")])
         progress = Progress()
-        worker.recorder.listen("/sim/state", progress.on_state)
+        import rospy
+        rospy.Subscriber("/sim/state", rospy.AnyMsg, progress.on_state, queue_size=1)
         task = {"name": name, "scenario": scenario, "method": "baseline" if args.method == "navstack" else args.method,
                 "bag": bag}
         limit = float(scn.get("time_limit", 90.0))
@@ -237,12 +238,12 @@ class Progress:
         from deep_local_nav.msg import SimState
         self.SimState = SimState
 
-    def on_state(self, _type, buff):
-        if time.time() - self.last < 5.0:
+    def on_state(self, raw):
+        if time.time() - self.last < 5.0:  # raw (rospy.AnyMsg): decoded only when printed
             return
         self.last = time.time()
         s = self.SimState()
-        s.deserialize(buff)
+        s.deserialize(raw._buff)
         p = s.robot_pose.position
         print(f"navigate: t {s.tick * 0.1:5.1f} s, {math.hypot(s.goal.x - p.x, s.goal.y - p.y):5.2f} m to the goal, "
               f"v {s.robot_twist.linear.x:+.2f} m/s", flush=True)

@@ -54,12 +54,15 @@ def _path_length(poses):
 
 
 def min_valid_range(scan):
-    best = math.inf
-    for r in scan.ranges:
-        if math.isfinite(r) and scan.range_min <= r <= scan.range_max:
-            best = min(best, r)
-        elif r == -math.inf:  # REP 117: closer than range_min
-            best = min(best, scan.range_min)
+    """The smallest finite range within [range_min, range_max]; -inf (REP 117: closer than
+    range_min) counts as range_min; NaN and +inf are no reading. In numpy: a Python loop over
+    1,080 beams was most of the time to score an episode."""
+    import numpy as np
+    r = np.asarray(scan.ranges, dtype=np.float64)
+    valid = r[np.isfinite(r) & (r >= scan.range_min) & (r <= scan.range_max)]
+    best = float(valid.min()) if valid.size else math.inf
+    if np.any(r == -math.inf):
+        best = min(best, scan.range_min)
     return best
 
 
@@ -118,10 +121,26 @@ def score_messages(messages, dt=0.1):
     }
 
 
-def score_bag(path):
+def read_bag(path):
+    """The (topic, decoded message) pairs of TOPICS in a bag, in time order. Read raw and
+    decoded here: rosbag's own decoding costs twice as much, and scans decode straight into
+    numpy arrays (rospy.numpy_msg)."""
     import rosbag
+    from rospy.numpy_msg import numpy_msg
+    numpy_types = {}
+    out = []
     with rosbag.Bag(path) as bag:
-        return score_messages((topic, msg) for topic, msg, _ in bag.read_messages(topics=TOPICS))
+        for topic, (datatype, data, _md5, _pos, pytype), _ in bag.read_messages(topics=TOPICS, raw=True):
+            if datatype == "sensor_msgs/LaserScan":
+                pytype = numpy_types.setdefault(pytype, numpy_msg(pytype))
+            msg = pytype()
+            msg.deserialize(data)
+            out.append((topic, msg))
+    return out
+
+
+def score_bag(path):
+    return score_messages(read_bag(path))
 
 
 def aggregate(rows):

@@ -2,9 +2,10 @@
 """rostest: runs a scenario through the stack of the .test file and asserts the referee's
 metrics against thresholds read from the test's parameters.
 
-The nodes (map server, sim paused between episodes, planner, controller) come from the .test
-file; this check drives episodes the way scripts/evaluate does (scripts/lib/episode_worker's
-EpisodeRunner: goal, sim/load_scenario, wait for the end) and scores each one with the
+The nodes (map server, sim paused between episodes, planner, controller, and
+episode_recorder_node as "recorder") come from the .test file; this check drives episodes the
+way scripts/evaluate does (scripts/lib/episode_worker's EpisodeRunner: goal,
+sim/load_scenario, wait for the end, the recorder's bag) and scores each one with the
 referee (scripts/lib/referee.py), so a threshold here means what Table II means.
 
 Parameters:
@@ -27,7 +28,7 @@ import yaml
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(REPO, "scripts", "lib"))
-from episode_worker import DEEP_RECORDED, RECORDED, EpisodeRunner  # noqa: E402
+from episode_worker import EpisodeRunner  # noqa: E402
 
 UPPER = {"max_c_events": "c_events", "max_pc_events": "pc_events", "max_ps_events": "ps_events",
          "max_duration_s": "duration_s", "max_missed_deadlines": "missed_deadlines"}
@@ -49,7 +50,7 @@ class ScenarioMetricsCheck(unittest.TestCase):
         self.assertTrue(thresholds or deterministic, "nothing to check: give ~thresholds or ~deterministic")
         with open(scenario_path) as f:
             scenario = yaml.safe_load(f)
-        runner = EpisodeRunner(RECORDED + DEEP_RECORDED, "the controller")
+        runner = EpisodeRunner("the controller")
         name = os.path.splitext(os.path.basename(scenario_path))[0]
         results = []
         for i in range(repeats):
