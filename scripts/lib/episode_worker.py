@@ -64,13 +64,13 @@ class EpisodeRunner:
     def _on_status(self, s):
         self.status = s
 
-    def _wait(self, predicate, timeout, what):
+    def _wait(self, predicate, timeout, what, poll=0.002):
         deadline = time.time() + timeout
         while not predicate():
             self.alive()
             if time.time() > deadline:
                 raise StackError(f"timed out after {timeout:.0f} s waiting for {what}")
-            time.sleep(0.002)
+            time.sleep(poll)
 
     def run(self, scenario_path, goal_xy, episode_timeout, bag=None):
         """One episode of the scenario file; {"ok": False, "error"} when the sim refuses it.
@@ -92,7 +92,9 @@ class EpisodeRunner:
             return {"ok": False, "error": reply.message}
         ended = (reply.episode, self.EpisodeEvent.ENDED)
         started = (reply.episode, self.EpisodeEvent.STARTED)
-        self._wait(lambda: ended in self.events and started in self.events, episode_timeout, "the episode to end")
+        # a whole episode: polled every 20 ms (2 ms would cost the busy machine ~1% for nothing)
+        self._wait(lambda: ended in self.events and started in self.events, episode_timeout, "the episode to end",
+                   poll=0.02)
         end_event, start_event = self.events[ended], self.events[started]
         path = bag
         if path is None:
