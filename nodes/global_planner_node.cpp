@@ -134,20 +134,16 @@ class GlobalPlannerNode {
     return true;
   }
 
-  // map -> odom at the odometry's own stamp: waits (wall clock) for the sim's tf of that
-  // tick rather than using an older one, so runs are reproducible.
+  // map -> odom at the odometry's own stamp (dln::nodes::transformAt).
   bool robotInMap(const nav_msgs::Odometry& odom, pl::Point* robot) {
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(params_.tf_wait);
     std::string error;
-    while (!tf_buffer_.canTransform(params_.map_frame, odom.header.frame_id, odom.header.stamp, &error)) {
-      if (ros::WallTime::now() > deadline || !ros::ok()) {
-        ROS_WARN_THROTTLE(2.0, "global_planner: no %s -> %s transform at %.3f: %s", params_.map_frame.c_str(),
-                          odom.header.frame_id.c_str(), odom.header.stamp.toSec(), error.c_str());
-        return false;
-      }
-      ros::WallDuration(0.0005).sleep();
+    geometry_msgs::TransformStamped t;
+    if (!dln::nodes::transformAt(tf_buffer_, params_.map_frame, odom.header.frame_id, odom.header.stamp,
+                                 params_.tf_wait, &t, &error)) {
+      ROS_WARN_THROTTLE(2.0, "global_planner: no %s -> %s transform at %.3f: %s", params_.map_frame.c_str(),
+                        odom.header.frame_id.c_str(), odom.header.stamp.toSec(), error.c_str());
+      return false;
     }
-    const auto t = tf_buffer_.lookupTransform(params_.map_frame, odom.header.frame_id, odom.header.stamp);
     const auto& q = t.transform.rotation;
     const double yaw = dln::nodes::yawOf(q);
     const double ox = odom.pose.pose.position.x, oy = odom.pose.pose.position.y;

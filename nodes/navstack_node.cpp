@@ -156,12 +156,8 @@ class NavstackNode {
   void publishStop() { cmd_pub_.publish(geometry_msgs::Twist()); }
 
   bool mapToOdom(const ros::Time& stamp, const std::string& odom_frame, ns::Pose2* out) {
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(params_.tf_wait);
-    while (!tf_buffer_.canTransform(params_.map_frame, odom_frame, stamp)) {
-      if (ros::WallTime::now() > deadline || !ros::ok()) return false;
-      ros::WallDuration(0.0005).sleep();
-    }
-    const auto t = tf_buffer_.lookupTransform(params_.map_frame, odom_frame, stamp);
+    geometry_msgs::TransformStamped t;
+    if (!dln::nodes::transformAt(tf_buffer_, params_.map_frame, odom_frame, stamp, params_.tf_wait, &t)) return false;
     *out = {t.transform.translation.x, t.transform.translation.y, yawOf(t.transform.rotation)};
     return true;
   }

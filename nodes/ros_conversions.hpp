@@ -2,9 +2,13 @@
 #pragma once
 
 #include <geometry_msgs/Quaternion.h>
+#include <geometry_msgs/TransformStamped.h>
 #include <nav_msgs/OccupancyGrid.h>
+#include <ros/ros.h>
+#include <tf2_ros/buffer.h>
 
 #include <cmath>
+#include <string>
 
 #include "dln/planning/cost_grid.hpp"
 
@@ -23,6 +27,22 @@ inline planning::OccupancyGrid toPlanningGrid(const nav_msgs::OccupancyGrid& msg
 
 inline double yawOf(const geometry_msgs::Quaternion& q) {
   return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+}
+
+// target <- source at exactly `stamp`, waiting up to `wait_s` wall seconds for it: in
+// lockstep the sim publishes that tick's tf at the same time as the odometry, and an older
+// transform would make runs irreproducible. The wall clock, because in lockstep the ROS
+// clock stands still until the controller answers.
+inline bool transformAt(const tf2_ros::Buffer& buffer, const std::string& target, const std::string& source,
+                        const ros::Time& stamp, double wait_s, geometry_msgs::TransformStamped* out,
+                        std::string* error = nullptr) {
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(wait_s);
+  while (!buffer.canTransform(target, source, stamp, error)) {
+    if (ros::WallTime::now() > deadline || !ros::ok()) return false;
+    ros::WallDuration(0.0005).sleep();
+  }
+  *out = buffer.lookupTransform(target, source, stamp);
+  return true;
 }
 
 }  // namespace dln::nodes
