@@ -42,10 +42,18 @@ def ops_library_path() -> str:
     return os.path.join(build, "lib", OPS_LIBRARY)
 
 
+_loaded = {}   # what this process registered: torch.ops is process-wide too
+
+
 def load_ops(path: Optional[str] = None) -> str:
-    """Registers torch.ops.dln.* in this process (idempotent); returns the library path."""
-    path = path or ops_library_path()
+    """Registers torch.ops.dln.* in this process (idempotent); returns the library path.
+    Asking for a different library once one is loaded is an OpsError: torch cannot swap
+    operators in a running process."""
+    path = os.path.abspath(path or ops_library_path())
     if _ops_loaded():
+        first = _loaded.get("path")
+        if first is not None and first != path:
+            raise OpsError(f"{path}: another policy kernel library is already loaded in this process ({first})")
         return path
     if not os.path.exists(path):
         raise OpsError(f"{path}: policy kernel library missing (build it with scripts/setup)")
@@ -53,6 +61,7 @@ def load_ops(path: Optional[str] = None) -> str:
         torch.ops.load_library(path)
     except (OSError, RuntimeError) as e:
         raise OpsError(f"{path}: cannot load the policy kernel library ({str(e).splitlines()[0]})")
+    _loaded["path"] = path
     return path
 
 

@@ -89,13 +89,14 @@ DLN_SIMD inline __m256 load_half8(const uint16_t* p) {
 }
 
 // One weight row against one input row: four independent accumulators (the conversion
-// and FMA latencies overlap), and a prefetch 1 KB ahead in the row (the weights stream from
-// memory: the whole policy's do not fit in L3).
-DLN_SIMD inline float dot_row(const float* x, int in, const uint16_t* w) {
+// and FMA latencies overlap), and a prefetch 1 KB ahead (the weights stream from memory:
+// the whole policy's do not fit in L3), into the next rows but never past `w_end`, the end
+// of the weight matrix.
+DLN_SIMD inline float dot_row(const float* x, int in, const uint16_t* w, const uint16_t* w_end) {
   __m256 acc0 = _mm256_setzero_ps(), acc1 = acc0, acc2 = acc0, acc3 = acc0;
   int i = 0;
   for (; i + 32 <= in; i += 32) {
-    _mm_prefetch(reinterpret_cast<const char*>(w + i + 512), _MM_HINT_T0);
+    if (w + i + 512 < w_end) _mm_prefetch(reinterpret_cast<const char*>(w + i + 512), _MM_HINT_T0);
     acc0 = _mm256_fmadd_ps(load_half8(w + i), _mm256_loadu_ps(x + i), acc0);
     acc1 = _mm256_fmadd_ps(load_half8(w + i + 8), _mm256_loadu_ps(x + i + 8), acc1);
     acc2 = _mm256_fmadd_ps(load_half8(w + i + 16), _mm256_loadu_ps(x + i + 16), acc2);
@@ -136,7 +137,7 @@ DLN_SIMD void linear_f16_simd(const float* x, int rows, int in, const uint16_t* 
       const uint16_t* w = weight + static_cast<size_t>(o) * in;
       if (block == 4) dot_rows<4>(xn, in, w, sums);
       else if (block == 2) dot_rows<2>(xn, in, w, sums);
-      else sums[0] = dot_row(xn, in, w);
+      else sums[0] = dot_row(xn, in, w, weight + static_cast<size_t>(out) * in);
       for (int r = 0; r < block; ++r) {
         const float v = sums[r] + (bias ? bias[o] : 0.0f);
         y[static_cast<size_t>(n + r) * out + o] = relu ? std::max(v, 0.0f) : v;

@@ -135,3 +135,15 @@ def test_missing_kernel_library_is_one_line(tmp_path):
     lines = out.stdout.strip().splitlines()
     assert lines == [f"ERR {tmp_path}/lib/{deploy.OPS_LIBRARY}: policy kernel library missing "
                      f"(build it with scripts/setup)"], out.stdout + out.stderr
+
+
+def test_a_second_kernel_library_is_refused(tmp_path):
+    """torch cannot swap operators in a running process: asking for another library after
+    one is loaded must say so, not silently keep the first."""
+    first = deploy.load_ops()
+    assert deploy.load_ops() == first                       # the same one again: fine
+    other = tmp_path / deploy.OPS_LIBRARY
+    other.write_bytes(b"")
+    with pytest.raises(deploy.OpsError, match="already loaded") as e:
+        deploy.load_ops(str(other))
+    assert str(other) in str(e.value) and first in str(e.value)

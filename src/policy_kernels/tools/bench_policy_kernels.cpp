@@ -34,10 +34,31 @@ struct Layer {
 
 }  // namespace
 
+// "OUTxIN,OUTxIN,..." -> layers; empty on a malformed list.
+std::vector<Layer> parseLayers(const std::string& text) {
+  std::vector<Layer> layers;
+  size_t start = 0;
+  while (start < text.size()) {
+    const size_t comma = std::min(text.find(',', start), text.size());
+    Layer l{};
+    char x = 0;
+    char rest = 0;
+    if (std::sscanf(text.substr(start, comma - start).c_str(), "%d%c%d%c", &l.out, &x, &l.in, &rest) != 3 ||
+        x != 'x' || l.out <= 0 || l.in <= 0)
+      return {};
+    layers.push_back(l);
+    start = comma + 1;
+  }
+  return layers;
+}
+
 int main(int argc, char** argv) {
   int repeats = 501;
-  for (int i = 1; i + 1 < argc; ++i)
+  std::string layer_list;
+  for (int i = 1; i + 1 < argc; ++i) {
     if (std::strcmp(argv[i], "--repeats") == 0) repeats = std::max(1, std::atoi(argv[i + 1]));
+    if (std::strcmp(argv[i], "--layers") == 0) layer_list = argv[i + 1];
+  }
   std::mt19937 rng(7);
   std::normal_distribution<float> normal(0.0f, 0.05f);
   auto randoms = [&](size_t n) {
@@ -46,11 +67,19 @@ int main(int argc, char** argv) {
     return v;
   };
   std::printf("simd_available: %d\n", K::simd_available() ? 1 : 0);
-  // every linear layer of the proposed policy, in call order (PointNet rows: 1 person)
-  const std::vector<Layer> layers = {{32, 20},    {512, 32},   {512, 2560}, {64, 24},  {128, 64},  {1024, 128},
+  // --layers (scripts/bench kernels reads them from the shipped policy), else the proposed
+  // policy's linear layers in call order as of session 5 (PointNet rows: 1 person)
+  std::vector<Layer> layers = {{32, 20},    {512, 32},   {512, 2560}, {64, 24},  {128, 64},  {1024, 128},
                                      {512, 1024}, {32, 2},     {512, 32},   {128, 2048}, {4, 128}, {512, 2048},
                                      {256, 512},  {64, 256},   {20, 64},    {32, 20},  {512, 32},  {128, 1536},
                                      {3, 128},    {512, 1536}, {128, 512},  {32, 128}, {2, 32}};
+  if (!layer_list.empty()) {
+    layers = parseLayers(layer_list);
+    if (layers.empty()) {
+      std::fprintf(stderr, "bench_policy_kernels: --layers '%s': expected OUTxIN,OUTxIN,...\n", layer_list.c_str());
+      return 2;
+    }
+  }
   std::vector<std::vector<uint16_t>> weights;
   std::vector<std::vector<float>> biases;
   size_t bytes = 0;
