@@ -384,3 +384,16 @@ def test_recovery_starts_face_a_nearby_obstacle_and_can_get_away():
                 assert gen.polyline_distance(gen.walking_polyline(p), [(x, y)])[0] >= gen.RECOVERY_PEOPLE
         grid = gen.load_map(scn["map"])
         assert grid.clearance_at([(x, y)])[0] >= gen.RECOVERY_WALL
+
+
+def test_robot_box_matches_the_simulator():
+    """The generator keeps starts and goals clear of obstacles with the robot's box, and the
+    deep node draws that box in rviz: both must be the simulator's RobotConfig footprint
+    (src/sim), the one place it is defined for the physics."""
+    import re
+    config = open(os.path.join(REPO, "src", "sim", "include", "dln", "sim", "config.hpp")).read()
+    length = float(re.search(r"double length = ([0-9.]+);", config).group(1))
+    width = float(re.search(r"double width = ([0-9.]+);", config).group(1))
+    assert gen.ROBOT_BOX == (length, width)
+    node = open(os.path.join(REPO, "nodes", "deep_nav_node")).read()
+    assert re.search(r"FOOTPRINT = \(([0-9.]+), ([0-9.]+)\)", node).groups() == (f"{length:.2f}", f"{width:.2f}")
