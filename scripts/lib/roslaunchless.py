@@ -22,6 +22,16 @@ def free_port():
         return s.getsockname()[1]
 
 
+def _group_alive(pgid):
+    try:
+        os.killpg(pgid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # a member we may not signal: it exists
+        return True
+
+
 class StackError(RuntimeError):
     pass
 
@@ -102,11 +112,19 @@ class Stack:
         for name, proc, log in reversed(self.procs):
             try:
                 proc.wait(timeout=max(0.1, deadline - time.time()))
+                # the rest of its process group too: `rosbag record` is a wrapper whose
+                # recorder child finishes (and renames) the bag after the wrapper exits
+                while _group_alive(proc.pid) and time.time() < deadline:
+                    time.sleep(0.02)
+                if _group_alive(proc.pid):
+                    os.killpg(proc.pid, signal.SIGKILL)
             except subprocess.TimeoutExpired:
                 try:
                     os.killpg(proc.pid, signal.SIGKILL)
                 except ProcessLookupError:
                     pass
                 proc.wait()
+            except ProcessLookupError:
+                pass
             log.close()
         self.procs = []
