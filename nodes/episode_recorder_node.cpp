@@ -17,8 +17,11 @@
 #include <rosbag/bag.h>
 #include <topic_tools/shape_shifter.h>
 
+#include <algorithm>
+#include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>

@@ -103,8 +103,11 @@ class EpisodeRunner:
         try:
             # every tick's /sim/state within 5 s; then 20 ms for the command answering the last
             # tick, which is filed 1 us after it (within end + 50 ms)
-            written = self.record(start_event.header.stamp, end_event.header.stamp, end_event.ticks + 1, 5.0, 0.02,
-                                  0.05, path, "lz4")
+            try:
+                written = self.record(start_event.header.stamp, end_event.header.stamp, end_event.ticks + 1, 5.0,
+                                      0.02, 0.05, path, "lz4")
+            except self.rospy.ServiceException as e:   # the recorder died or hung up
+                raise StackError(f"episode recorder: {e}") from None
             if not written.ok:
                 raise StackError(written.message)
             metrics = self._metrics(path)
