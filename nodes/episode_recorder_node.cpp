@@ -21,6 +21,8 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <filesystem>
+#include <optional>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -91,11 +93,14 @@ class EpisodeRecorderNode {
 
   void onMessage(const std::string& topic, const ros::MessageEvent<topic_tools::ShapeShifter const>& event) {
     const auto& msg = event.getConstMessage();
-    // the first bytes hold the stamp; ShapeShifter only writes whole messages
-    scratch_.resize(msg->size());
-    ros::serialization::OStream out(scratch_.data(), static_cast<uint32_t>(scratch_.size()));
-    msg->write(out);
-    const auto stamp = rec::stampFromSerialized(msg->getDataType(), scratch_.data(), scratch_.size());
+    std::optional<int64_t> stamp;
+    if (rec::carriesStamp(msg->getDataType())) {
+      // the first bytes hold the stamp; ShapeShifter only writes whole messages
+      scratch_.resize(msg->size());
+      ros::serialization::OStream out(scratch_.data(), static_cast<uint32_t>(scratch_.size()));
+      msg->write(out);
+      stamp = rec::stampFromSerialized(msg->getDataType(), scratch_.data(), scratch_.size());
+    }
     {
       std::lock_guard<std::mutex> lock(mutex_);
       buffer_.add(topic, stamp, Recorded{msg, event.getConnectionHeaderPtr()});
@@ -165,12 +170,9 @@ class EpisodeRecorderNode {
     }
     res.ok = true;
     res.messages = static_cast<uint32_t>(messages.size() + latched.size());
-    FILE* f = std::fopen(req.bag.c_str(), "rb");
-    if (f != nullptr) {
-      std::fseek(f, 0, SEEK_END);
-      res.bytes = static_cast<uint64_t>(std::ftell(f));
-      std::fclose(f);
-    }
+    std::error_code size_error;
+    res.bytes = static_cast<uint64_t>(std::filesystem::file_size(req.bag, size_error));
+    if (size_error) res.bytes = 0;
     res.message = "wrote " + std::to_string(res.messages) + " messages to " + req.bag;
     return true;
   }

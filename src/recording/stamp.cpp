@@ -35,6 +35,10 @@ std::optional<int64_t> stampAt(const uint8_t* data, size_t size, size_t offset) 
 
 }  // namespace
 
+bool carriesStamp(const std::string& type) {
+  return headerFirstTypes().count(type) || type == "rosgraph_msgs/Clock" || arrayOfStampedTypes().count(type);
+}
+
 std::optional<int64_t> stampFromSerialized(const std::string& type, const uint8_t* data, size_t size) {
   if (data == nullptr) return std::nullopt;
   if (headerFirstTypes().count(type)) return stampAt(data, size, 4);

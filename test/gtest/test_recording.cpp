@@ -54,6 +54,13 @@ TEST(Stamp, ArraysUseTheFirstEntryAndNoneWhenEmpty) {
   EXPECT_FALSE(rec::stampFromSerialized("tf2_msgs/TFMessage", empty.data(), empty.size()));
 }
 
+TEST(Stamp, CarriesStampMatchesTheTypesThatGiveOne) {
+  EXPECT_TRUE(rec::carriesStamp("sensor_msgs/LaserScan"));
+  EXPECT_TRUE(rec::carriesStamp("rosgraph_msgs/Clock"));
+  EXPECT_TRUE(rec::carriesStamp("tf2_msgs/TFMessage"));
+  EXPECT_FALSE(rec::carriesStamp("geometry_msgs/Twist"));
+}
+
 TEST(Stamp, UnstampedTypesAndTruncatedBytesGiveNone) {
   const auto b = headerFirst(1, 5, 0);
   EXPECT_FALSE(rec::stampFromSerialized("geometry_msgs/Twist", b.data(), b.size()));

@@ -36,6 +36,10 @@ class RecordingError : public std::runtime_error {
 // and arrays of stamped entries (tf2_msgs/TFMessage, visualization_msgs/MarkerArray).
 std::optional<int64_t> stampFromSerialized(const std::string& type, const uint8_t* data, size_t size);
 
+// Whether stampFromSerialized can find a stamp in messages of `type` at all (a recorder
+// need not copy out the bytes of one that cannot have any, e.g. geometry_msgs/Twist).
+bool carriesStamp(const std::string& type);
+
 // "sec.nsec" -> ns; throws RecordingError on a negative or non-finite value.
 int64_t secondsToNs(double seconds);
 
