@@ -5,16 +5,24 @@ float32, stream from memory on every call (this CPU's L3 holds 8 MB), and torch 
 lidar ResNet's small 1-D convolutions through a generic im2col path. ``deployable`` turns a
 trained model (models.nets, float32, eval mode) into the same network computed by the C++
 kernels of src/policy_kernels (TorchScript operators ``torch.ops.dln.*``):
-- every Linear keeps its weight as float16 (half the bytes; products and sums stay float32)
-  and runs ``dln::linear_f16``, with the ReLU that follows it fused;
+- every Linear with at least ``INT8_MIN_WEIGHTS`` weights (the few large layers that hold
+  80% of the proposed policy's weights and 99% of GC's and TC's) keeps int8 weights with
+  one float32 scale per 64 (``Int8Linear``, ``dln::linear_q8``: int16 activations, exact
+  int32 sums within a group); a quarter of float32's bytes;
+- every other Linear keeps its weight as float16 (``HalfLinear``, ``dln::linear_f16``;
+  products and sums stay float32). The small layers are the sensitive ones: measured on
+  2,000 validation samples, int8 on all of them moved the proposed policy's command by up
+  to 0.08, int8 on the large ones only by 0.0045 (float16 everywhere: 0.0048);
+- the ReLU that follows a Linear is fused into its kernel;
 - every lidar ResNet has its BatchNorms folded into the convolutions and runs
-  ``dln::stem_conv_maxpool`` (conv 7/3 + ReLU + max-pool), ``dln::conv1d_k3`` (conv 3 +
-  bias + skip + ReLU) and ``dln::avg_pool3_flatten``.
+  ``dln::stem_conv_maxpool`` (conv 7/3 + ReLU + max-pool), ``dln::conv1d_k3_f43`` (conv 3
+  + bias + skip + ReLU by Winograd's F(4, 3), filters transformed at deploy time) and
+  ``dln::avg_pool3_flatten``.
 The modules' own forward code (attention, PointNet's masking, heads) is unchanged: only
-their layers are swapped. Weight rounding to float16 changes the outputs by about 1e-4
-(measured at export and written into the model card as ``float16_max_abs_diff``); the
-kernels themselves agree with torch's float32 operators on the rounded weights to 1e-5
-(test_deploy.py).
+their layers are swapped. The deployed model's largest difference from the trained float32
+one is measured at export and written into the model card (``deployed_max_abs_diff``); the
+kernels themselves agree with torch's float32 operators on the rounded weights (and, for
+int8, the rounded activations) to 1e-5 (test_deploy.py).
 
 The operators live in build/lib/libdln_torch_ops.so (scripts/setup builds it); ``load_ops``
 loads it once per process, before any deployed model is scripted or loaded.
@@ -30,7 +38,9 @@ from models import nets
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OPS_LIBRARY = "libdln_torch_ops.so"
-DEPLOY_FORMAT = "float16-linear+fused-lidar/1"   # written into model cards
+DEPLOY_FORMAT = "int8-large+float16-linear+fused-lidar/2"   # written into model cards
+INT8_MIN_WEIGHTS = 400_000   # a Linear this large (out x in) is deployed as Int8Linear
+INT8_GROUP = 64              # weights per int8 scale (src/policy_kernels kQ8Group)
 
 
 class OpsError(Exception):
@@ -61,13 +71,20 @@ def load_ops(path: Optional[str] = None) -> str:
         torch.ops.load_library(path)
     except (OSError, RuntimeError) as e:
         raise OpsError(f"{path}: cannot load the policy kernel library ({str(e).splitlines()[0]})")
+    if not _ops_loaded():
+        raise OpsError(f"{path}: policy kernel library lacks dln::{'/'.join(OPS)} (out of date: rebuild with scripts/setup)")
     _loaded["path"] = path
     return path
 
 
+OPS = ("linear_f16", "linear_q8", "conv1d_k3", "winograd_f43_weights", "conv1d_k3_f43", "stem_conv_maxpool",
+       "avg_pool3_flatten")
+
+
 def _ops_loaded() -> bool:
     try:
-        torch.ops.dln.linear_f16
+        for name in OPS:
+            getattr(torch.ops.dln, name)
         return True
     except (RuntimeError, AttributeError):
         return False
@@ -85,6 +102,48 @@ class HalfLinear(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.ops.dln.linear_f16(x, self.weight, self.bias, self.relu)
+
+
+class Int8Linear(nn.Module):
+    """A trained Linear (+ the ReLU after it) with int8 weights, one scale per group of 64
+    inputs (symmetric: scale = max|w| / 127 over the group), rows zero-padded to a multiple
+    of 64."""
+
+    def __init__(self, linear: nn.Linear, relu: bool):
+        super().__init__()
+        self.relu = relu
+        weight, scales = quantize_int8(linear.weight.detach().float())
+        self.register_buffer("weight", weight)
+        self.register_buffer("scales", scales)
+        bias = linear.bias.detach() if linear.bias is not None else torch.zeros(linear.out_features)
+        self.register_buffer("bias", bias.to(torch.float32).clone())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.ops.dln.linear_q8(x, self.weight, self.scales, self.bias, self.relu)
+
+
+def quantize_int8(weight: torch.Tensor):
+    """[out, in] float32 -> (int8 [out, padded_in], float32 scales [out, padded_in / 64])."""
+    out, inp = weight.shape
+    padded = -(-inp // INT8_GROUP) * INT8_GROUP
+    groups = torch.nn.functional.pad(weight, (0, padded - inp)).view(out, padded // INT8_GROUP, INT8_GROUP)
+    scales = groups.abs().amax(dim=2) / 127.0
+    safe = torch.where(scales > 0, scales, torch.ones_like(scales))
+    q = torch.round(groups / safe.unsqueeze(2)).clamp(-127, 127).to(torch.int8)
+    return q.view(out, padded).contiguous(), scales.contiguous()
+
+
+def dequantize_int8(weight: torch.Tensor, scales: torch.Tensor, inp: int) -> torch.Tensor:
+    """The float32 [out, in] matrix an Int8Linear's weights stand for."""
+    out, padded = weight.shape
+    w = weight.float().view(out, padded // INT8_GROUP, INT8_GROUP) * scales.unsqueeze(2)
+    return w.view(out, padded)[:, :inp]
+
+
+def _deployed_linear(linear: nn.Linear, relu: bool) -> nn.Module:
+    if linear.weight.numel() >= INT8_MIN_WEIGHTS:
+        return Int8Linear(linear, relu)
+    return HalfLinear(linear, relu)
 
 
 def fold_batchnorm(conv: nn.Conv1d, bn: nn.BatchNorm1d):
@@ -106,21 +165,25 @@ class FusedLidarResNet(nn.Module):
         if lidar.conv.kernel_size != (7,) or lidar.conv.stride != (3,) or lidar.conv.padding != (3,):
             raise ValueError("FusedLidarResNet: the stem must be conv 7, stride 3, padding 3")
         self.out_dim = lidar.out_dim
-        for prefix, conv, bn in [("stem", lidar.conv, lidar.bn),
-                                 ("b1c1", lidar.block1.conv1, lidar.block1.bn1),
+        w, b = fold_batchnorm(lidar.conv, lidar.bn)
+        self.register_buffer("stem_weight", w)
+        self.register_buffer("stem_bias", b)
+        # the residual blocks' kernel-3 convolutions run as Winograd F(4, 3): their filters
+        # are kept transformed ([6, c_out, c_in], twice the floats, half the multiply-adds)
+        for prefix, conv, bn in [("b1c1", lidar.block1.conv1, lidar.block1.bn1),
                                  ("b1c2", lidar.block1.conv2, lidar.block1.bn2),
                                  ("b2c1", lidar.block2.conv1, lidar.block2.bn1),
                                  ("b2c2", lidar.block2.conv2, lidar.block2.bn2)]:
             w, b = fold_batchnorm(conv, bn)
-            self.register_buffer(prefix + "_weight", w)
+            self.register_buffer(prefix + "_u", torch.ops.dln.winograd_f43_weights(w))
             self.register_buffer(prefix + "_bias", b)
 
     def forward(self, r: torch.Tensor) -> torch.Tensor:
         x = torch.ops.dln.stem_conv_maxpool(r, self.stem_weight, self.stem_bias)
-        y = torch.ops.dln.conv1d_k3(x, self.b1c1_weight, self.b1c1_bias, None, True)
-        x = torch.ops.dln.conv1d_k3(y, self.b1c2_weight, self.b1c2_bias, x, True)
-        y = torch.ops.dln.conv1d_k3(x, self.b2c1_weight, self.b2c1_bias, None, True)
-        x = torch.ops.dln.conv1d_k3(y, self.b2c2_weight, self.b2c2_bias, x, True)
+        y = torch.ops.dln.conv1d_k3_f43(x, self.b1c1_u, self.b1c1_bias, None, True)
+        x = torch.ops.dln.conv1d_k3_f43(y, self.b1c2_u, self.b1c2_bias, x, True)
+        y = torch.ops.dln.conv1d_k3_f43(x, self.b2c1_u, self.b2c1_bias, None, True)
+        x = torch.ops.dln.conv1d_k3_f43(y, self.b2c2_u, self.b2c2_bias, x, True)
         return torch.ops.dln.avg_pool3_flatten(x)
 
 
@@ -132,7 +195,7 @@ def _convert_sequential(seq: nn.Sequential) -> nn.Sequential:
         m = items[i]
         if isinstance(m, nn.Linear):
             relu = i + 1 < len(items) and isinstance(items[i + 1], nn.ReLU)
-            layers.append(HalfLinear(m, relu))
+            layers.append(_deployed_linear(m, relu))
             i += 2 if relu else 1
             continue
         layers.append(_convert_sequential(m) if isinstance(m, nn.Sequential) else _convert(m))
@@ -146,7 +209,7 @@ def _convert(module: nn.Module) -> nn.Module:
     if isinstance(module, nn.Sequential):
         return _convert_sequential(module)
     if isinstance(module, nn.Linear):
-        return HalfLinear(module, relu=False)
+        return _deployed_linear(module, relu=False)
     for name, child in list(module.named_children()):
         setattr(module, name, _convert(child))
     return module
@@ -159,5 +222,5 @@ def deployable(model: nn.Module) -> nn.Module:
 
 
 def is_deployed(module) -> bool:
-    """True for a (scripted or eager) model that holds float16 linear weights."""
-    return any(b.dtype == torch.float16 for b in module.buffers())
+    """True for a (scripted or eager) model that holds float16 or int8 linear weights."""
+    return any(b.dtype in (torch.float16, torch.int8) for b in module.buffers())

@@ -22,9 +22,10 @@ import numpy as np
 from models import features as F
 
 CARD_VERSION = 1
-# the deployed model (float16 weights) may differ from the trained float32 one by this much,
-# in the outputs' units (m/s, rad/s, m, attention weights); above it the export fails
-FLOAT16_TOLERANCE = 0.02
+# the deployed model (int8 and float16 weights, models/deploy.py) may differ from the trained
+# float32 one by this much, in the outputs' units (m/s, rad/s, m, attention weights); above
+# it the export fails
+DEPLOYED_TOLERANCE = 0.02
 BATCH1_PARITY_SAMPLES = 64   # export also checks this many samples one call each (batch 1)
 POLICY_FILE = "policy.pt"
 CARD_FILE = "card.json"
@@ -125,11 +126,11 @@ def _require_ops():
 
 def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], card_extra: dict,
            spec: F.FeatureSpec = None, repo: Optional[str] = None) -> dict:
-    """Deploys a trained `model` (models/deploy.py: float16 weights, fused kernels), scripts
+    """Deploys a trained `model` (models/deploy.py: int8/float16 weights, fused kernels), scripts
     it, saves policy.pt + card.json in out_dir, returns the card. Two figures go into the
     card: the parity of the eager and TorchScript deployed model on `samples` (above 1e-5
     the export fails) and the deployed model's largest difference from the trained float32
-    one (above FLOAT16_TOLERANCE the export fails)."""
+    one (above DEPLOYED_TOLERANCE the export fails)."""
     import torch
     from models import deploy, nets
     spec = spec or F.FeatureSpec()
@@ -151,13 +152,14 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
         for i in range(min(BATCH1_PARITY_SAMPLES, args[0].shape[0])):
             one = loaded(*(a[i:i + 1] for a in args))
             parity = max(parity, max_abs_diff([b[i:i + 1] for b in batched], one))
-        float16_diff = max_abs_diff(trained(*args), batched)
+        deployed_diff = max_abs_diff(trained(*args), batched)
     if not parity <= 1e-5:
         os.remove(tmp)
         raise ModelError(f"{path}: TorchScript differs from the eager model by {parity:g} (> 1e-5)")
-    if not float16_diff <= FLOAT16_TOLERANCE:
+    if not deployed_diff <= DEPLOYED_TOLERANCE:
         os.remove(tmp)
-        raise ModelError(f"{path}: float16 weights change the outputs by {float16_diff:g} (> {FLOAT16_TOLERANCE})")
+        raise ModelError(f"{path}: the deployed weights change the outputs by {deployed_diff:g} "
+                         f"(> {DEPLOYED_TOLERANCE})")
     os.replace(tmp, path)
     card = {
         "card_version": CARD_VERSION,
@@ -167,7 +169,7 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
         "file_bytes": os.path.getsize(path),
         "parameters": nets.parameter_count(trained),
         "deploy_format": deploy.DEPLOY_FORMAT,
-        "float16_max_abs_diff": float16_diff,
+        "deployed_max_abs_diff": deployed_diff,
         "inputs": [{"name": n, "shape": INPUT_DOC[n][0], "units": INPUT_DOC[n][1], "source": INPUT_DOC[n][2]}
                    for n in INPUTS[method]],
         "outputs": [{"name": n, "shape": OUTPUT_DOC[n][0], "units": OUTPUT_DOC[n][1], "meaning": OUTPUT_DOC[n][2]}

@@ -35,6 +35,32 @@ at::Tensor linear_f16(const at::Tensor& x, const at::Tensor& weight, const at::T
   return y;
 }
 
+// x [..., in] float32; weight [out, padded_in] int8; scales [out, padded_in / 64] float32;
+// bias [out] float32 -> [..., out] (dln::kernels::linear_q8)
+at::Tensor linear_q8(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& scales, const at::Tensor& bias,
+                     bool relu) {
+  check_float(x, "x");
+  check_float(scales, "scales");
+  check_float(bias, "bias");
+  TORCH_CHECK(weight.scalar_type() == at::kChar && weight.dim() == 2, "dln: weight must be a 2-D int8 tensor");
+  TORCH_CHECK(x.dim() >= 1 && x.size(-1) > 0, "dln: x must have a non-empty last dimension");
+  const int64_t out = weight.size(0), in = x.size(-1), padded = K::q8_padded_in(static_cast<int>(in));
+  TORCH_CHECK(weight.size(1) == padded, "dln: x's last size ", in, " needs weight rows of ", padded,
+              " (padded to 64), got ", weight.size(1));
+  TORCH_CHECK(scales.dim() == 2 && scales.size(0) == out && scales.size(1) == padded / K::kQ8Group,
+              "dln: scales must be [", out, ", ", padded / K::kQ8Group, "]");
+  TORCH_CHECK(bias.dim() == 1 && bias.size(0) == out, "dln: bias must have ", out, " values");
+  const at::Tensor xc = x.contiguous(), wc = weight.contiguous(), sc = scales.contiguous(), bc = bias.contiguous();
+  std::vector<int64_t> shape(x.sizes().begin(), x.sizes().end());
+  shape.back() = out;
+  at::Tensor y = at::empty(shape, x.options());
+  const int64_t rows = xc.numel() / in;
+  if (rows == 0) return y;
+  K::linear_q8(xc.data_ptr<float>(), static_cast<int>(rows), static_cast<int>(in), wc.data_ptr<int8_t>(),
+               sc.data_ptr<float>(), bc.data_ptr<float>(), static_cast<int>(out), relu, y.data_ptr<float>());
+  return y;
+}
+
 // x [B, c_in, L]; weight [c_out, c_in, 3]; bias [c_out]; residual [B, c_out, L] or None
 at::Tensor conv1d_k3(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias,
                      const c10::optional<at::Tensor>& residual, bool relu) {
@@ -60,6 +86,46 @@ at::Tensor conv1d_k3(const at::Tensor& x, const at::Tensor& weight, const at::Te
                  wc.data_ptr<float>(), bc.data_ptr<float>(), static_cast<int>(c_out),
                  res.defined() ? res.data_ptr<float>() + b * c_out * length : nullptr, relu,
                  y.data_ptr<float>() + b * c_out * length);
+  }
+  return y;
+}
+
+// weight [c_out, c_in, 3] -> u [6, c_out, c_in] (Winograd F(4, 3) filter transform)
+at::Tensor winograd_f43_weights(const at::Tensor& weight) {
+  check_float(weight, "weight");
+  TORCH_CHECK(weight.dim() == 3 && weight.size(2) == 3, "dln: winograd_f43_weights weight must be [c_out, c_in, 3]");
+  const at::Tensor wc = weight.contiguous();
+  at::Tensor u = at::empty({6, weight.size(0), weight.size(1)}, weight.options());
+  K::winograd_f43_weights(wc.data_ptr<float>(), static_cast<int>(weight.size(0)), static_cast<int>(weight.size(1)),
+                          u.data_ptr<float>());
+  return u;
+}
+
+// x [B, c_in, L]; u [6, c_out, c_in]; bias [c_out]; residual [B, c_out, L] or None
+at::Tensor conv1d_k3_f43(const at::Tensor& x, const at::Tensor& u, const at::Tensor& bias,
+                         const c10::optional<at::Tensor>& residual, bool relu) {
+  check_float(x, "x");
+  check_float(u, "u");
+  check_float(bias, "bias");
+  TORCH_CHECK(x.dim() == 3, "dln: conv1d_k3_f43 x must be [B, C, L]");
+  TORCH_CHECK(u.dim() == 3 && u.size(0) == 6 && u.size(2) == x.size(1),
+              "dln: conv1d_k3_f43 u must be [6, c_out, ", x.size(1), "]");
+  const int64_t batch = x.size(0), c_in = x.size(1), length = x.size(2), c_out = u.size(1);
+  TORCH_CHECK(bias.dim() == 1 && bias.size(0) == c_out, "dln: conv1d_k3_f43 bias must have ", c_out, " values");
+  at::Tensor res;
+  if (residual.has_value()) {
+    res = residual->contiguous();
+    check_float(res, "residual");
+    TORCH_CHECK(res.dim() == 3 && res.size(0) == batch && res.size(1) == c_out && res.size(2) == length,
+                "dln: conv1d_k3_f43 residual must be [", batch, ", ", c_out, ", ", length, "]");
+  }
+  const at::Tensor xc = x.contiguous(), uc = u.contiguous(), bc = bias.contiguous();
+  at::Tensor y = at::empty({batch, c_out, length}, x.options());
+  for (int64_t b = 0; b < batch; ++b) {
+    K::conv1d_k3_f43(xc.data_ptr<float>() + b * c_in * length, static_cast<int>(c_in), static_cast<int>(length),
+                     uc.data_ptr<float>(), bc.data_ptr<float>(), static_cast<int>(c_out),
+                     res.defined() ? res.data_ptr<float>() + b * c_out * length : nullptr, relu,
+                     y.data_ptr<float>() + b * c_out * length);
   }
   return y;
 }
@@ -102,7 +168,10 @@ at::Tensor avg_pool3_flatten(const at::Tensor& x) {
 
 TORCH_LIBRARY(dln, m) {
   m.def("linear_f16(Tensor x, Tensor weight, Tensor bias, bool relu) -> Tensor", &linear_f16);
+  m.def("linear_q8(Tensor x, Tensor weight, Tensor scales, Tensor bias, bool relu) -> Tensor", &linear_q8);
   m.def("conv1d_k3(Tensor x, Tensor weight, Tensor bias, Tensor? residual, bool relu) -> Tensor", &conv1d_k3);
+  m.def("winograd_f43_weights(Tensor weight) -> Tensor", &winograd_f43_weights);
+  m.def("conv1d_k3_f43(Tensor x, Tensor u, Tensor bias, Tensor? residual, bool relu) -> Tensor", &conv1d_k3_f43);
   m.def("stem_conv_maxpool(Tensor x, Tensor weight, Tensor bias) -> Tensor", &stem_conv_maxpool);
   m.def("avg_pool3_flatten(Tensor x) -> Tensor", &avg_pool3_flatten);
 }

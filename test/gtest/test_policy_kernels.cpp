@@ -82,6 +82,108 @@ TEST(PolicyKernels, LinearF16EqualsTheDefinition) {
   }
 }
 
+namespace {
+
+// A quantised layer for the linear_q8 tests: int8 weights (zeros past `in`) and a scale
+// per group of 64 with the magnitudes a trained layer has.
+struct Q8Layer {
+  int in, out, padded;
+  std::vector<int8_t> q;
+  std::vector<float> scales;
+  Q8Layer(int in_, int out_, uint32_t seed) : in(in_), out(out_), padded(K::q8_padded_in(in_)) {
+    std::mt19937 rng(seed);
+    std::uniform_int_distribution<int> value(-127, 127);
+    std::uniform_real_distribution<float> scale(1e-4f, 2e-3f);
+    q.assign(static_cast<size_t>(out) * padded, 0);
+    for (int o = 0; o < out; ++o)
+      for (int i = 0; i < in; ++i) q[static_cast<size_t>(o) * padded + i] = static_cast<int8_t>(value(rng));
+    scales.resize(static_cast<size_t>(out) * (padded / K::kQ8Group));
+    for (auto& s : scales) s = scale(rng);
+  }
+  double weight(int o, int i) const {
+    return double(q[static_cast<size_t>(o) * padded + i]) * scales[static_cast<size_t>(o) * (padded / 64) + i / 64];
+  }
+};
+
+}  // namespace
+
+TEST(PolicyKernels, LinearQ8EqualsTheDefinition) {
+  EXPECT_EQ(K::kQ8Group, 64);
+  EXPECT_EQ(K::q8_padded_in(1), 64);
+  EXPECT_EQ(K::q8_padded_in(64), 64);
+  EXPECT_EQ(K::q8_padded_in(2563), 2624);
+  for (int rows : {1, 2, 3}) {
+    for (int in : {2, 20, 64, 100, 128, 2563}) {
+      const Q8Layer layer(in, 13, 4 + in);
+      const auto x = randoms(static_cast<size_t>(rows) * in, 5 + in), b = randoms(13, 6);
+      for (bool relu : {false, true}) {
+        std::vector<float> by_path[2];
+        for (int p = 0; p < 2; ++p) {
+          by_path[p].assign(static_cast<size_t>(rows) * 13, NAN);
+          K::linear_q8(x.data(), rows, in, layer.q.data(), layer.scales.data(), b.data(), 13, relu, by_path[p].data(),
+                       kPaths[p]);
+        }
+        for (int n = 0; n < rows; ++n) {
+          // the definition: the row rounded to int16 with scale max|x| / 32767, in double
+          double amax = 0.0;
+          for (int i = 0; i < in; ++i) amax = std::max(amax, std::fabs(double(x[n * in + i])));
+          const float inv = static_cast<float>(32767.0f / static_cast<float>(amax));
+          for (int o = 0; o < 13; ++o) {
+            double ref = 0.0, exact = 0.0, magnitude = 0.0, weights = 0.0;
+            for (int i = 0; i < in; ++i) {
+              const double xq = std::nearbyint(x[n * in + i] * inv) * (amax / 32767.0);
+              ref += layer.weight(o, i) * xq;
+              exact += layer.weight(o, i) * x[n * in + i];
+              magnitude += std::fabs(layer.weight(o, i) * x[n * in + i]);
+              weights += std::fabs(layer.weight(o, i));
+            }
+            ref += b[o];
+            exact += b[o];
+            if (relu) {
+              ref = std::max(ref, 0.0);
+              exact = std::max(exact, 0.0);
+            }
+            for (int p = 0; p < 2; ++p) {
+              const float got = by_path[p][n * 13 + o];
+              ASSERT_NEAR(got, ref, 1e-6 * (1.0 + magnitude)) << "rows " << rows << " in " << in << " o " << o;
+              // rounding the activations moves each by at most half a step, max|x| / 32767 / 2
+              ASSERT_NEAR(got, exact, 1e-6 * (1.0 + magnitude) + 0.5 * amax / 32767.0 * weights)
+                  << "in " << in << " o " << o;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(PolicyKernels, LinearQ8RowsWithNanOrZerosAndBadSizes) {
+  const Q8Layer layer(70, 5, 9);
+  auto x = randoms(3 * 70, 10);
+  std::fill(x.begin() + 70, x.begin() + 140, 0.0f);   // row 1: zeros -> the bias
+  x[2 * 70 + 69] = NAN;                                // row 2: NaN in the scalar tail
+  const auto b = randoms(5, 11);
+  for (auto path : kPaths) {
+    std::vector<float> y(15, -1.0f);
+    K::linear_q8(x.data(), 3, 70, layer.q.data(), layer.scales.data(), b.data(), 5, false, y.data(), path);
+    for (int o = 0; o < 5; ++o) {
+      EXPECT_TRUE(std::isfinite(y[o]));
+      EXPECT_EQ(y[5 + o], b[o]);
+      EXPECT_TRUE(std::isnan(y[10 + o]));
+    }
+    x[2 * 70 + 69] = 1.0f;
+    x[2 * 70 + 3] = INFINITY;                          // an inf in the vector part
+    K::linear_q8(x.data(), 3, 70, layer.q.data(), layer.scales.data(), b.data(), 5, false, y.data(), path);
+    EXPECT_TRUE(std::isnan(y[12]));
+    x[2 * 70 + 69] = NAN;
+    x[2 * 70 + 3] = 0.5f;
+  }
+  std::vector<float> y(5);
+  EXPECT_THROW(K::linear_q8(x.data(), 1, 0, layer.q.data(), layer.scales.data(), nullptr, 5, false, y.data()),
+               K::KernelError);
+  EXPECT_THROW(K::linear_q8(x.data(), 1, 70, layer.q.data(), nullptr, nullptr, 5, false, y.data()), K::KernelError);
+}
+
 TEST(PolicyKernels, Conv1dK3EqualsTheDefinition) {
   for (int length : {1, 5, 8, 23, 24, 120, 121}) {
     for (int c_out : {1, 4, 6, 64}) {
@@ -109,6 +211,48 @@ TEST(PolicyKernels, Conv1dK3EqualsTheDefinition) {
       }
     }
   }
+}
+
+TEST(PolicyKernels, Conv1dK3WinogradEqualsTheDefinition) {
+  for (int c_in : {5, 64}) {
+    for (int length : {1, 3, 4, 5, 8, 23, 31, 32, 33, 120, 121, 130}) {
+      for (int c_out : {1, 4, 6, 64}) {
+        const auto x = randoms(static_cast<size_t>(c_in) * length, 30 + length);
+        const auto w = randoms(static_cast<size_t>(c_out) * c_in * 3, 31, 0.3f), b = randoms(c_out, 32);
+        const auto res = randoms(static_cast<size_t>(c_out) * length, 33);
+        std::vector<float> u(static_cast<size_t>(6) * c_out * c_in);
+        K::winograd_f43_weights(w.data(), c_out, c_in, u.data());
+        for (bool with_residual : {false, true}) {
+          for (bool relu : {false, true}) {
+            for (auto path : kPaths) {
+              std::vector<float> y(static_cast<size_t>(c_out) * length, NAN);
+              K::conv1d_k3_f43(x.data(), c_in, length, u.data(), b.data(), c_out,
+                               with_residual ? res.data() : nullptr, relu, y.data(), path);
+              for (int o = 0; o < c_out; ++o) {
+                for (int t = 0; t < length; ++t) {
+                  double ref = b[o] + (with_residual ? res[o * length + t] : 0.0), magnitude = std::fabs(ref);
+                  for (int c = 0; c < c_in; ++c)
+                    for (int k = 0; k < 3; ++k) {
+                      const int s = t + k - 1;
+                      if (s < 0 || s >= length) continue;
+                      ref += double(w[(o * c_in + c) * 3 + k]) * x[c * length + s];
+                      magnitude += std::fabs(double(w[(o * c_in + c) * 3 + k]) * x[c * length + s]);
+                    }
+                  if (relu) ref = std::max(ref, 0.0);
+                  // the transforms' rounding grows with the terms' magnitude, not their sum
+                  ASSERT_NEAR(y[o * length + t], ref, 2e-6 * (1.0 + magnitude))
+                      << "c_in " << c_in << " length " << length << " c_out " << c_out << " o " << o << " t " << t;
+                }
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+  std::vector<float> x(8), u(6), y(8);
+  EXPECT_THROW(K::conv1d_k3_f43(x.data(), 1, 0, u.data(), x.data(), 1, nullptr, false, y.data()), K::KernelError);
+  EXPECT_THROW(K::winograd_f43_weights(nullptr, 1, 1, u.data()), K::KernelError);
 }
 
 TEST(PolicyKernels, StemConvMaxpoolEqualsTheDefinition) {

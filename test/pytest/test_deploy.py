@@ -1,8 +1,8 @@
 """models/deploy.py and the torch.ops.dln kernels (src/policy_kernels) on real samples.
 
 The kernels must compute exactly what torch's float32 operators compute on the same
-(float16-rounded) weights, on the robot's batch-1 path and batched; the deployed model must
-stay within the export's float16 tolerance of the trained one and keep its masking; the
+(float16- or int8-rounded) weights, on the robot's batch-1 path and batched; the deployed model must
+stay within the export's tolerance of the trained one and keep its masking; the
 shipped policies must be deployed; a missing kernel library must be one clear line.
 """
 import os
@@ -64,6 +64,61 @@ def test_linear_kernel_equals_torch_on_the_rounded_weights():
         torch.ops.dln.linear_f16(torch.randn(1, 5), torch.randn(3, 4).half(), torch.zeros(3), False)
 
 
+def _round_rows_int16(x):
+    """The activation rounding of dln::linear_q8: each row to int16 with scale max|x| / 32767."""
+    amax = x.abs().amax(dim=-1, keepdim=True)
+    inv = torch.where(amax > 0, 32767.0 / amax, torch.zeros_like(amax))
+    return torch.round(x * inv) * (amax / 32767.0)
+
+
+def test_int8_kernel_equals_torch_on_the_rounded_weights_and_activations():
+    torch.manual_seed(0)
+    for rows in (1, 3):
+        for inp, out in ((2563, 64), (1024, 512), (100, 7)):
+            lin = torch.nn.Linear(inp, out)
+            q, scales = deploy.quantize_int8(lin.weight.detach())
+            assert q.dtype == torch.int8 and q.shape == (out, -(-inp // 64) * 64)
+            assert scales.shape == (out, q.shape[1] // 64)
+            w = deploy.dequantize_int8(q, scales, inp)
+            # quantisation: at most half a step per weight, the step being its group's max / 127
+            step = scales.repeat_interleave(64, dim=1)[:, :inp]
+            assert ((w - lin.weight.detach()).abs() <= 0.5 * step + 1e-7).all()
+            x = torch.randn(rows, inp)
+            b = lin.bias.detach()
+            for relu in (False, True):
+                ref = TF.linear(_round_rows_int16(x), w, b)
+                ref = torch.relu(ref) if relu else ref
+                got = torch.ops.dln.linear_q8(x, q, scales, b, relu)
+                assert got.shape == ref.shape and torch.allclose(got, ref, atol=1e-5, rtol=0), (rows, inp, relu)
+    x3 = torch.randn(2, 4, 100)
+    assert torch.allclose(torch.ops.dln.linear_q8(x3, q, scales, b, False), TF.linear(_round_rows_int16(x3), w, b),
+                          atol=1e-5, rtol=0)
+    with pytest.raises(RuntimeError, match="int8"):
+        torch.ops.dln.linear_q8(torch.randn(1, 100), w, scales, b, False)
+    with pytest.raises(RuntimeError, match="padded to 64"):
+        torch.ops.dln.linear_q8(torch.randn(1, 200), q, scales, b, False)
+    with pytest.raises(RuntimeError, match="scales must be"):
+        torch.ops.dln.linear_q8(torch.randn(1, 100), q, scales[:, :1], b, False)
+
+
+def test_large_layers_are_int8_and_small_ones_float16():
+    model = _trained_like(nets.ProposedPolicy(nets.LocalPlanner(SPEC), nets.VelocityController(SPEC)))
+    dep = deploy.deployable(model)
+    # the conversion keeps the module order (a Linear and its ReLU become one layer)
+    trained = [m for m in model.modules() if isinstance(m, torch.nn.Linear)]
+    deployed = [m for m in dep.modules() if isinstance(m, (deploy.Int8Linear, deploy.HalfLinear))]
+    assert len(trained) == len(deployed) > 0
+    large = 0
+    for i, (lin, layer) in enumerate(zip(trained, deployed)):
+        assert torch.equal(layer.bias, lin.bias.detach()), i
+        if lin.weight.numel() >= deploy.INT8_MIN_WEIGHTS:
+            large += 1
+            assert isinstance(layer, deploy.Int8Linear), i
+        else:
+            assert isinstance(layer, deploy.HalfLinear), i
+    assert large == 4   # f_r, f_h's fc, the planner head's first layer, the controller head's
+
+
 def test_lidar_kernels_equal_the_eval_mode_resnet(samples):
     lidar = _trained_like(nets.LidarResNet(SPEC.beams))
     fused = deploy.FusedLidarResNet(lidar)
@@ -87,18 +142,26 @@ def test_lidar_kernels_equal_the_eval_mode_resnet(samples):
                           atol=1e-6, rtol=0)
     with pytest.raises(RuntimeError, match="residual"):
         torch.ops.dln.conv1d_k3(x, w, b, torch.zeros(2, 64, 7), True)
+    u = torch.ops.dln.winograd_f43_weights(w)
+    assert u.shape == (6, 64, 64)
+    assert torch.allclose(torch.ops.dln.conv1d_k3_f43(x, u, b, x, True), torch.relu(TF.conv1d(x, w, b, padding=1) + x),
+                          atol=1e-5, rtol=0)
+    assert torch.allclose(torch.ops.dln.conv1d_k3_f43(x, u, b, None, False), TF.conv1d(x, w, b, padding=1),
+                          atol=1e-5, rtol=0)
+    with pytest.raises(RuntimeError, match="u must be"):
+        torch.ops.dln.conv1d_k3_f43(x, w, b, None, False)
 
 
 def test_deployed_policy_stays_close_and_keeps_the_mask(samples):
     model = _trained_like(nets.ProposedPolicy(nets.LocalPlanner(SPEC), nets.VelocityController(SPEC)))
     dep = deploy.deployable(model)
     assert deploy.is_deployed(dep) and not deploy.is_deployed(model)
-    assert all(b.dtype == torch.float16 for n, b in dep.named_buffers() if n.endswith(".weight")
+    assert all(b.dtype in (torch.float16, torch.int8) for n, b in dep.named_buffers() if n.endswith(".weight")
                and "lidar" not in n)
     args = P.input_tensors("proposed", samples)
     with torch.no_grad():
         ref, got = model(*args), dep(*args)
-        assert P.max_abs_diff(ref, got) <= P.FLOAT16_TOLERANCE
+        assert P.max_abs_diff(ref, got) <= P.DEPLOYED_TOLERANCE
         assert P.max_abs_diff(ref, got) > 0          # the weights really are rounded
         # batch 1 (the robot's path) gives the batch's rows
         for i in range(0, len(args[0]), 9):
@@ -120,7 +183,7 @@ def test_shipped_policies_are_deployed():
     for method in P.METHODS:
         module, card = P.load_policy(os.path.join(REPO, "models", method), method=method)
         assert card["deploy_format"] == deploy.DEPLOY_FORMAT, method
-        assert 0 < card["float16_max_abs_diff"] <= P.FLOAT16_TOLERANCE, method
+        assert 0 < card["deployed_max_abs_diff"] <= P.DEPLOYED_TOLERANCE, method
         assert deploy.is_deployed(module), method
         assert card["file_bytes"] <= 25e6
 

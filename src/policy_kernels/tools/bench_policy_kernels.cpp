@@ -107,6 +107,12 @@ int main(int argc, char** argv) {
       K::conv1d_k3(xin.data(), 64, 120, w3.data(), b3.data(), 64, xin.data(), true, yc.data(), path);
     });
     std::printf("conv1d_k3_64x120_us[%s]: %.1f\n", name, conv);
+    std::vector<float> u(6 * 64 * 64);
+    K::winograd_f43_weights(w3.data(), 64, 64, u.data());
+    const double f43 = median_us(repeats, [&] {
+      K::conv1d_k3_f43(xin.data(), 64, 120, u.data(), b3.data(), 64, xin.data(), true, yc.data(), path);
+    });
+    std::printf("conv1d_k3_f43_64x120_us[%s]: %.1f  (Winograd F(4, 3))\n", name, f43);
     const auto ranges = randoms(1080), w7 = randoms(64 * 7), b7 = randoms(64);
     const double stem = median_us(repeats, [&] {
       K::stem_conv_maxpool(ranges.data(), 1080, w7.data(), b7.data(), 64, yc.data(), path);
