@@ -139,8 +139,14 @@ class Worker:
         policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD)."""
         self.controller = controller
         self.stack = Stack(log_dir)
-        self.stack.start_master(use_sim_time=True)
+        self.stack.start_master(use_sim_time=False)
         os.environ["ROS_MASTER_URI"] = self.stack.uri
+        import rospy
+        # The worker's own waits are wall-clock deadlines: initialised before /use_sim_time is
+        # set, its rospy keeps wall time and does not subscribe /clock, which would wake this
+        # process (and cost a rospy delivery) on every tick. Every node starts after the param.
+        rospy.init_node("episode_worker", anonymous=True, disable_signals=True)
+        self.stack.set_param("/use_sim_time", True)
         self.map_name = first_map
         self.map_proc = self.stack.node("map_server", "map_server_node", {"map": os.path.join(MAP_DIR, first_map + ".yaml")})
         self.stack.node("sim", "sim_node", {
@@ -157,8 +163,6 @@ class Worker:
         else:
             raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
         self.stack.node(RECORDER.lstrip("/"), "episode_recorder_node")
-        import rospy
-        rospy.init_node("episode_worker", anonymous=True, disable_signals=True)
         self.runner = EpisodeRunner(controller, alive=self.stack.check_alive)
 
     def pids(self):
