@@ -1,5 +1,6 @@
 // bench_policy_kernels: per-kernel timings at the proposed policy's sizes (median of
-// --repeats runs), SIMD path and scalar reference. Used to tune the kernels; the figure a
+// --repeats runs), SIMD path and scalar reference: the float16 linear layers (--layers), the
+// int8 ones (--q8-layers), one lidar convolution (direct and Winograd) and the stem. Used to tune the kernels; the figure a
 // user reads is scripts/bench policy (the whole exported policy through TorchScript).
 #include <algorithm>
 #include <chrono>
@@ -54,10 +55,11 @@ std::vector<Layer> parseLayers(const std::string& text) {
 
 int main(int argc, char** argv) {
   int repeats = 501;
-  std::string layer_list;
+  std::string layer_list, q8_list;
   for (int i = 1; i + 1 < argc; ++i) {
     if (std::strcmp(argv[i], "--repeats") == 0) repeats = std::max(1, std::atoi(argv[i + 1]));
     if (std::strcmp(argv[i], "--layers") == 0) layer_list = argv[i + 1];
+    if (std::strcmp(argv[i], "--q8-layers") == 0) q8_list = argv[i + 1];
   }
   std::mt19937 rng(7);
   std::normal_distribution<float> normal(0.0f, 0.05f);
@@ -80,6 +82,28 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // --q8-layers: the int8 layers (OUTxPADDED_IN); default: the shipped proposed policy's four
+  std::vector<Layer> q8_layers = {{512, 2560}, {512, 1024}, {512, 2048}, {512, 1536}};
+  if (!q8_list.empty()) {
+    q8_layers = parseLayers(q8_list);
+    if (q8_layers.empty()) {
+      std::fprintf(stderr, "bench_policy_kernels: --q8-layers '%s': expected OUTxIN,OUTxIN,...\n", q8_list.c_str());
+      return 2;
+    }
+  }
+  std::uniform_int_distribution<int> int8_value(-127, 127);
+  std::vector<std::vector<int8_t>> q8_weights;
+  std::vector<std::vector<float>> q8_scales, q8_biases;
+  size_t q8_bytes = 0;
+  for (const auto& l : q8_layers) {
+    const int padded = K::q8_padded_in(l.in);
+    std::vector<int8_t> q(static_cast<size_t>(l.out) * padded);
+    for (auto& v : q) v = static_cast<int8_t>(int8_value(rng));
+    q8_weights.push_back(q);
+    q8_scales.push_back(std::vector<float>(static_cast<size_t>(l.out) * (padded / K::kQ8Group), 1e-3f));
+    q8_biases.push_back(randoms(l.out));
+    q8_bytes += q.size() + q8_scales.back().size() * 4;
+  }
   std::vector<std::vector<uint16_t>> weights;
   std::vector<std::vector<float>> biases;
   size_t bytes = 0;
@@ -101,6 +125,13 @@ int main(int argc, char** argv) {
     });
     std::printf("linear_f16_chain_us[%s]: %.1f  (%zu layers, %.1f MB of fp16 weights)\n", name, chain, layers.size(),
                 bytes / 1e6);
+    const double q8_chain = median_us(path == K::Path::kAuto ? repeats : 21, [&] {
+      for (size_t k = 0; k < q8_layers.size(); ++k)
+        K::linear_q8(x.data(), 1, q8_layers[k].in, q8_weights[k].data(), q8_scales[k].data(), q8_biases[k].data(),
+                     q8_layers[k].out, true, y.data(), path);
+    });
+    std::printf("linear_q8_chain_us[%s]: %.1f  (%zu layers, %.1f MB of int8 weights and scales)\n", name, q8_chain,
+                q8_layers.size(), q8_bytes / 1e6);
     const auto xin = randoms(64 * 120), w3 = randoms(64 * 64 * 3), b3 = randoms(64);
     std::vector<float> yc(64 * 120);
     const double conv = median_us(repeats, [&] {
