@@ -61,33 +61,44 @@ at::Tensor linear_q8(const at::Tensor& x, const at::Tensor& weight, const at::Te
   return y;
 }
 
-// x [B, c_in, L]; weight [c_out, c_in, 3]; bias [c_out]; residual [B, c_out, L] or None
-at::Tensor conv1d_k3(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias,
-                     const c10::optional<at::Tensor>& residual, bool relu) {
-  check_float(x, "x");
-  check_float(weight, "weight");
+// The kernel-3 convolutions' common part: checks x, bias and the residual against the
+// filter's c_out, then runs `kernel` (direct or Winograd) per batch item.
+using ConvKernel = void (*)(const float* x, int c_in, int length, const float* filter, const float* bias, int c_out,
+                            const float* residual, bool relu, float* y, K::Path path);
+
+at::Tensor conv_k3_batched(const char* op, ConvKernel kernel, const at::Tensor& x, const at::Tensor& filter,
+                           int64_t c_out, const at::Tensor& bias, const c10::optional<at::Tensor>& residual,
+                           bool relu) {
   check_float(bias, "bias");
-  TORCH_CHECK(x.dim() == 3, "dln: conv1d_k3 x must be [B, C, L]");
-  TORCH_CHECK(weight.dim() == 3 && weight.size(2) == 3 && weight.size(1) == x.size(1),
-              "dln: conv1d_k3 weight must be [c_out, ", x.size(1), ", 3]");
-  const int64_t batch = x.size(0), c_in = x.size(1), length = x.size(2), c_out = weight.size(0);
-  TORCH_CHECK(bias.dim() == 1 && bias.size(0) == c_out, "dln: conv1d_k3 bias must have ", c_out, " values");
+  const int64_t batch = x.size(0), c_in = x.size(1), length = x.size(2);
+  TORCH_CHECK(bias.dim() == 1 && bias.size(0) == c_out, "dln: ", op, " bias must have ", c_out, " values");
   at::Tensor res;
   if (residual.has_value()) {
     res = residual->contiguous();
     check_float(res, "residual");
     TORCH_CHECK(res.dim() == 3 && res.size(0) == batch && res.size(1) == c_out && res.size(2) == length,
-                "dln: conv1d_k3 residual must be [", batch, ", ", c_out, ", ", length, "]");
+                "dln: ", op, " residual must be [", batch, ", ", c_out, ", ", length, "]");
   }
-  const at::Tensor xc = x.contiguous(), wc = weight.contiguous(), bc = bias.contiguous();
+  const at::Tensor xc = x.contiguous(), fc = filter.contiguous(), bc = bias.contiguous();
   at::Tensor y = at::empty({batch, c_out, length}, x.options());
   for (int64_t b = 0; b < batch; ++b) {
-    K::conv1d_k3(xc.data_ptr<float>() + b * c_in * length, static_cast<int>(c_in), static_cast<int>(length),
-                 wc.data_ptr<float>(), bc.data_ptr<float>(), static_cast<int>(c_out),
-                 res.defined() ? res.data_ptr<float>() + b * c_out * length : nullptr, relu,
-                 y.data_ptr<float>() + b * c_out * length);
+    kernel(xc.data_ptr<float>() + b * c_in * length, static_cast<int>(c_in), static_cast<int>(length),
+           fc.data_ptr<float>(), bc.data_ptr<float>(), static_cast<int>(c_out),
+           res.defined() ? res.data_ptr<float>() + b * c_out * length : nullptr, relu,
+           y.data_ptr<float>() + b * c_out * length, K::Path::kAuto);
   }
   return y;
+}
+
+// x [B, c_in, L]; weight [c_out, c_in, 3]; bias [c_out]; residual [B, c_out, L] or None
+at::Tensor conv1d_k3(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias,
+                     const c10::optional<at::Tensor>& residual, bool relu) {
+  check_float(x, "x");
+  check_float(weight, "weight");
+  TORCH_CHECK(x.dim() == 3, "dln: conv1d_k3 x must be [B, C, L]");
+  TORCH_CHECK(weight.dim() == 3 && weight.size(2) == 3 && weight.size(1) == x.size(1),
+              "dln: conv1d_k3 weight must be [c_out, ", x.size(1), ", 3]");
+  return conv_k3_batched("conv1d_k3", &K::conv1d_k3, x, weight, weight.size(0), bias, residual, relu);
 }
 
 // weight [c_out, c_in, 3] -> u [6, c_out, c_in] (Winograd F(4, 3) filter transform)
@@ -106,28 +117,10 @@ at::Tensor conv1d_k3_f43(const at::Tensor& x, const at::Tensor& u, const at::Ten
                          const c10::optional<at::Tensor>& residual, bool relu) {
   check_float(x, "x");
   check_float(u, "u");
-  check_float(bias, "bias");
   TORCH_CHECK(x.dim() == 3, "dln: conv1d_k3_f43 x must be [B, C, L]");
   TORCH_CHECK(u.dim() == 3 && u.size(0) == 6 && u.size(2) == x.size(1),
               "dln: conv1d_k3_f43 u must be [6, c_out, ", x.size(1), "]");
-  const int64_t batch = x.size(0), c_in = x.size(1), length = x.size(2), c_out = u.size(1);
-  TORCH_CHECK(bias.dim() == 1 && bias.size(0) == c_out, "dln: conv1d_k3_f43 bias must have ", c_out, " values");
-  at::Tensor res;
-  if (residual.has_value()) {
-    res = residual->contiguous();
-    check_float(res, "residual");
-    TORCH_CHECK(res.dim() == 3 && res.size(0) == batch && res.size(1) == c_out && res.size(2) == length,
-                "dln: conv1d_k3_f43 residual must be [", batch, ", ", c_out, ", ", length, "]");
-  }
-  const at::Tensor xc = x.contiguous(), uc = u.contiguous(), bc = bias.contiguous();
-  at::Tensor y = at::empty({batch, c_out, length}, x.options());
-  for (int64_t b = 0; b < batch; ++b) {
-    K::conv1d_k3_f43(xc.data_ptr<float>() + b * c_in * length, static_cast<int>(c_in), static_cast<int>(length),
-                     uc.data_ptr<float>(), bc.data_ptr<float>(), static_cast<int>(c_out),
-                     res.defined() ? res.data_ptr<float>() + b * c_out * length : nullptr, relu,
-                     y.data_ptr<float>() + b * c_out * length);
-  }
-  return y;
+  return conv_k3_batched("conv1d_k3_f43", &K::conv1d_k3_f43, x, u, u.size(1), bias, residual, relu);
 }
 
 // ranges [B, L]; weight [c_out, 1, 7] or [c_out, 7]; bias [c_out] -> [B, c_out, pooled]
