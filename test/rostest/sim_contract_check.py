@@ -95,7 +95,10 @@ class SimContract(unittest.TestCase):
         self.assertTrue(scan_stamps & {m.header.stamp for m in self.odom.msgs})
 
     def test_tf_tree_is_complete(self):
-        stamp = self.scan.msgs[-1].header.stamp
+        # A scan (and below, a state) sent now, not one of the collected ones: those can be
+        # older than the listener's first transform, whose subscription may connect later
+        # (60 ticks are a fraction of a second of wall time here)
+        stamp = rospy.wait_for_message("scan", LaserScan, timeout=10.0).header.stamp
         for parent, child in (("map", "odom"), ("odom", "base_link"), ("base_link", "laser"), ("map", "laser")):
             t = self.tf_buffer.lookup_transform(parent, child, stamp, rospy.Duration(5.0))
             self.assertEqual(t.header.frame_id, parent)
@@ -103,7 +106,7 @@ class SimContract(unittest.TestCase):
         self.assertAlmostEqual(laser.transform.translation.x, 0.25, places=6)
         self.assertAlmostEqual(laser.transform.translation.z, 0.30, places=6)
         # map -> base_link through tf equals the simulator's true pose (no odometry noise).
-        state = min(self.state.msgs, key=lambda m: abs((m.header.stamp - stamp).to_sec()))
+        state = rospy.wait_for_message("sim/state", SimState, timeout=10.0)
         mb = self.tf_buffer.lookup_transform("map", "base_link", state.header.stamp, rospy.Duration(5.0))
         self.assertAlmostEqual(mb.transform.translation.x, state.robot_pose.position.x, places=3)
         self.assertAlmostEqual(mb.transform.translation.y, state.robot_pose.position.y, places=3)

@@ -3,13 +3,14 @@
 // products (4.6 M weights, 17.6 MB in fp32, twice this CPU's 8 MB L3) plus small 1-D
 // convolutions that torch runs through a generic im2col path. These kernels read
 // linear weights stored as IEEE binary16 (half the bytes; every product and sum in fp32)
-// and run the lidar ResNet's convolutions directly, with bias, residual and ReLU fused.
-//
-// The largest layers may instead hold int8 weights with a scale per 64 (linear_q8).
+// or, for the largest layers, as int8 with a scale per 64 (linear_q8: a quarter of the
+// bytes, exact integer sums), and run the lidar ResNet's convolutions directly or by
+// Winograd's F(4, 3), with bias, residual and ReLU fused.
 //
 // Layouts are row-major and contiguous. Every function checks its sizes and throws
-// KernelError naming the argument; none allocates on the heap except conv1d_k3,
-// stem_conv_maxpool and linear_q8 (one padded or rounded copy of the input) and none keeps state.
+// KernelError naming the argument; none keeps state, and only the convolutions, the stem
+// and linear_q8 allocate on the heap (scratch: a padded or rounded copy of the input and,
+// for Winograd, its transforms).
 // AVX2+FMA+F16C code paths are chosen at run time; elsewhere a scalar path gives the same
 // results up to float summation order.
 #pragma once
