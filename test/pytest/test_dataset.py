@@ -105,8 +105,9 @@ def record(tmp, name, scenario_text, goal, v, w):
         assert sim.returncode == 0, stack.last_line("sim")
         # The trivial controller does not wait for G, so the sim can finish an 8 s episode
         # in well under a second while the planner still answers queued odometry (with
-        # their stamps): let rosbag record those before everything stops.
-        time.sleep(2.0)
+        # their stamps): let rosbag record those before everything stops. 4 s: with 2 s the
+        # planner's last answers were still missing once under a full scripts/test load.
+        time.sleep(4.0)
     finally:
         stack.close()
     assert os.path.exists(bag), "rosbag record wrote nothing"
