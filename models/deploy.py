@@ -18,8 +18,14 @@ kernels of src/policy_kernels (TorchScript operators ``torch.ops.dln.*``):
   ``dln::stem_conv_maxpool`` (conv 7/3 + ReLU + max-pool), ``dln::conv1d_k3_f43`` (conv 3
   + bias + skip + ReLU by Winograd's F(4, 3), filters transformed at deploy time) and
   ``dln::avg_pool3_flatten``.
-The modules' own forward code (attention, PointNet's masking, heads) is unchanged: only
-their layers are swapped. The deployed model's largest difference from the trained float32
+Then the whole network runs as one operator (``FusedProposedPolicy``:
+``dln::proposed_forward``; ``FusedGoalController``/``FusedTrajectoryController``:
+``dln::concat_controller_forward``; src/policy_kernels/networks.hpp): the same kernels and
+the same arithmetic as the modules' forward code (attention, PointNet's masking, heads),
+without the TorchScript interpreter and the small tensor operations between the kernels,
+which took about 0.4 ms of the proposed policy's 1.05 ms a call. The fused modules keep the
+converted layers as their children (the same state dict as the layer-by-layer form, which
+``deployable(model, fused=False)`` gives and the tests compare against). The deployed model's largest difference from the trained float32
 one is measured at export and written into the model card (``deployed_max_abs_diff``); the
 kernels themselves agree with torch's float32 operators on the rounded weights (and, for
 int8, the rounded activations) to 1e-5 (test_deploy.py).
@@ -29,7 +35,7 @@ loads it once per process, before any deployed model is scripted or loaded.
 """
 import copy
 import os
-from typing import Optional
+from typing import List, Optional, Tuple
 
 import torch
 from torch import nn
@@ -38,7 +44,7 @@ from models import nets
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OPS_LIBRARY = "libdln_torch_ops.so"
-DEPLOY_FORMAT = "int8-large+float16-linear+fused-lidar/2"   # written into model cards
+DEPLOY_FORMAT = "int8-large+float16-linear+fused-network/3"   # written into model cards
 INT8_MIN_WEIGHTS = 400_000   # a Linear this large (out x in) is deployed as Int8Linear
 INT8_GROUP = 64              # weights per int8 scale (src/policy_kernels kQ8Group)
 
@@ -78,7 +84,7 @@ def load_ops(path: Optional[str] = None) -> str:
 
 
 OPS = ("linear_f16", "linear_q8", "conv1d_k3", "winograd_f43_weights", "conv1d_k3_f43", "stem_conv_maxpool",
-       "avg_pool3_flatten")
+       "avg_pool3_flatten", "proposed_forward", "concat_controller_forward")
 
 
 def _ops_loaded() -> bool:
@@ -112,6 +118,7 @@ class Int8Linear(nn.Module):
     def __init__(self, linear: nn.Linear, relu: bool):
         super().__init__()
         self.relu = relu
+        self.in_features = linear.in_features   # the rows are padded: the real width
         weight, scales = quantize_int8(linear.weight.detach().float())
         self.register_buffer("weight", weight)
         self.register_buffer("scales", scales)
@@ -215,10 +222,120 @@ def _convert(module: nn.Module) -> nn.Module:
     return module
 
 
-def deployable(model: nn.Module) -> nn.Module:
-    """A deployed copy of a trained model (the model itself is left as it is)."""
+def _layers(module: nn.Module) -> List[nn.Module]:
+    """The deployed Linear layers of a (nested) Sequential, in call order."""
+    if isinstance(module, (HalfLinear, Int8Linear)):
+        return [module]
+    if isinstance(module, nn.Sequential):
+        return [layer for child in module for layer in _layers(child)]
+    raise TypeError(f"cannot fuse a {type(module).__name__}: expected deployed Linear layers")
+
+
+class _Chains:
+    """The operator arguments for chains of deployed layers: per layer its weight, scales
+    (an empty tensor for float16) and bias; (in, relu); and the layers per chain."""
+
+    def __init__(self, chains: List[List[nn.Module]], relu_override=None):
+        self.tensors: List[torch.Tensor] = []
+        self.layers: List[int] = []
+        self.lengths: List[int] = []
+        no_scales = torch.zeros(0)
+        for c, chain in enumerate(chains):
+            self.lengths.append(len(chain))
+            for i, layer in enumerate(chain):
+                relu = layer.relu
+                if relu_override is not None and (c, i) in relu_override:
+                    relu = relu_override[(c, i)]
+                if isinstance(layer, Int8Linear):
+                    self.tensors += [layer.weight, layer.scales, layer.bias]
+                    self.layers += [layer.in_features, int(relu)]
+                else:
+                    self.tensors += [layer.weight, no_scales, layer.bias]
+                    self.layers += [layer.weight.shape[1], int(relu)]
+
+
+def _attention_chain(attention: nn.Module) -> List[nn.Module]:
+    return [attention.w1, attention.w2]   # nets.Attention: relu(w1) then w2, then softmax
+
+
+def _lidar_tensors(lidar: FusedLidarResNet) -> List[torch.Tensor]:
+    return [lidar.stem_weight, lidar.stem_bias, lidar.b1c1_u, lidar.b1c1_bias, lidar.b1c2_u, lidar.b1c2_bias,
+            lidar.b2c1_u, lidar.b2c1_bias, lidar.b2c2_u, lidar.b2c2_bias]
+
+
+class FusedProposedPolicy(nn.Module):
+    """A deployed nets.ProposedPolicy run by one operator (dln::proposed_forward): same
+    inputs and outputs (cmd, L, a, b). The operator's lists hold the children's own
+    buffers (not copies), so loading a state dict into this module updates them."""
+
+    def __init__(self, policy: nets.ProposedPolicy):
+        super().__init__()
+        self.planner = policy.planner
+        self.controller = policy.controller
+        p, c = self.planner, self.controller
+        attention_a, attention_b = 5, 8   # chain indices; w1 has its ReLU in nets.Attention
+        chains = _Chains([_layers(p.f_r), _layers(p.f_g), _layers(p.f_h.rows), _layers(p.f_h.fc), _layers(p.f_o),
+                          _attention_chain(p.attention), _layers(p.head), _layers(c.f_l),
+                          _attention_chain(c.attention), _layers(c.head)],
+                         relu_override={(attention_a, 0): True, (attention_b, 0): True})
+        self.lidar_weights: List[torch.Tensor] = _lidar_tensors(p.lidar)
+        self.linear_weights: List[torch.Tensor] = chains.tensors
+        self.layer_spec: List[int] = chains.layers
+        self.chain_lengths: List[int] = chains.lengths
+
+    def forward(self, ranges: torch.Tensor, plan: torch.Tensor, odom: torch.Tensor, people: torch.Tensor,
+                people_mask: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        p, c = self.planner, self.controller
+        return torch.ops.dln.proposed_forward(
+            ranges, plan, odom, people, people_mask, self.lidar_weights, self.linear_weights, self.layer_spec,
+            self.chain_lengths, [p.scales.lidar, p.scales.position, p.scales.odom, c.scales.cmd, p.plan_scale,
+                                 c.plan_scale])
+
+
+class _FusedConcatController(nn.Module):
+    """A deployed GC or TC run by one operator (dln::concat_controller_forward)."""
+
+    def __init__(self, model: nn.Module):
+        super().__init__()
+        self.scales = model.scales
+        self.lidar = model.lidar
+        self.head = model.head
+        chains = _Chains([_layers(model.head)])
+        self.lidar_weights: List[torch.Tensor] = _lidar_tensors(model.lidar)
+        self.linear_weights: List[torch.Tensor] = chains.tensors
+        self.layer_spec: List[int] = chains.layers
+
+
+class FusedGoalController(_FusedConcatController):
+    def forward(self, ranges: torch.Tensor, subgoal: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
+        return torch.ops.dln.concat_controller_forward(ranges, subgoal, self.lidar_weights, self.linear_weights,
+                                                       self.layer_spec,
+                                                       [self.scales.lidar, self.scales.subgoal, self.scales.cmd])
+
+
+class FusedTrajectoryController(_FusedConcatController):
+    def forward(self, ranges: torch.Tensor, plan: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
+        return torch.ops.dln.concat_controller_forward(ranges, plan, self.lidar_weights, self.linear_weights,
+                                                       self.layer_spec,
+                                                       [self.scales.lidar, self.scales.position, self.scales.cmd])
+
+
+def _fuse(model: nn.Module) -> nn.Module:
+    if isinstance(model, nets.ProposedPolicy):
+        return FusedProposedPolicy(model)
+    if isinstance(model, nets.GoalController):
+        return FusedGoalController(model)
+    if isinstance(model, nets.TrajectoryController):
+        return FusedTrajectoryController(model)
+    return model   # a part (a LocalPlanner alone, ...): layer by layer
+
+
+def deployable(model: nn.Module, fused: bool = True) -> nn.Module:
+    """A deployed copy of a trained model (the model itself is left as it is). fused: the
+    whole policy as one operator (the shipped form); else layer by layer."""
     load_ops()
-    return _convert(copy.deepcopy(model).eval()).eval()
+    converted = _convert(copy.deepcopy(model).eval()).eval()
+    return _fuse(converted).eval() if fused else converted
 
 
 def is_deployed(module) -> bool:

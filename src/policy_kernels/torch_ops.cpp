@@ -4,7 +4,10 @@
 #include <ATen/ATen.h>
 #include <torch/library.h>
 
+#include <tuple>
+
 #include "dln/policy_kernels/kernels.hpp"
+#include "dln/policy_kernels/networks.hpp"
 
 namespace {
 
@@ -157,6 +160,196 @@ at::Tensor avg_pool3_flatten(const at::Tensor& x) {
   return y;
 }
 
+
+// ---- whole networks ------------------------------------------------------------------
+
+const float* float_data(const at::Tensor& t, const char* name) {
+  check_float(t, name);
+  TORCH_CHECK(t.is_contiguous(), "dln: ", name, " must be contiguous");
+  return t.data_ptr<float>();
+}
+
+// lidar: stem weight [c, 1, 7], stem bias [c], then (u [6, c, c], bias [c]) x 4
+K::LidarResNetWeights lidar_from(at::TensorList lidar, int64_t beams) {
+  TORCH_CHECK(lidar.size() == 10, "dln: lidar weights must be 10 tensors (stem weight and bias, 4 x u and bias), got ",
+              lidar.size());
+  K::LidarResNetWeights w;
+  w.beams = static_cast<int>(beams);
+  w.channels = static_cast<int>(lidar[0].size(0));
+  TORCH_CHECK(lidar[0].numel() == w.channels * 7, "dln: lidar stem weight must be [c, 1, 7]");
+  TORCH_CHECK(lidar[1].numel() == w.channels, "dln: lidar stem bias must have ", w.channels, " values");
+  w.stem_weight = float_data(lidar[0], "lidar stem weight");
+  w.stem_bias = float_data(lidar[1], "lidar stem bias");
+  for (int i = 0; i < 4; ++i) {
+    const at::Tensor& u = lidar[2 + 2 * i];
+    TORCH_CHECK(u.dim() == 3 && u.size(0) == 6 && u.size(1) == w.channels && u.size(2) == w.channels,
+                "dln: lidar convolution ", i, " u must be [6, ", w.channels, ", ", w.channels, "]");
+    TORCH_CHECK(lidar[3 + 2 * i].numel() == w.channels, "dln: lidar convolution ", i, " bias must have ", w.channels,
+                " values");
+    w.conv_u[i] = float_data(u, "lidar convolution u");
+    w.conv_bias[i] = float_data(lidar[3 + 2 * i], "lidar convolution bias");
+  }
+  return w;
+}
+
+// linear: 3 tensors per layer (weight float16 [out, in] or int8 [out, padded in]; scales
+// float32 [out, padded in / 64], empty for float16; bias [out]); layers: 2 ints per layer
+// (in, relu); lengths: layers per chain, in the order of `names`
+std::vector<K::Chain> chains_from(at::TensorList linear, at::IntArrayRef layers, at::IntArrayRef lengths,
+                                  const std::vector<const char*>& names) {
+  TORCH_CHECK(lengths.size() == names.size(), "dln: expected ", names.size(), " chains, got ", lengths.size());
+  int64_t total = 0;
+  for (int64_t n : lengths) total += n;
+  TORCH_CHECK(static_cast<int64_t>(linear.size()) == 3 * total && static_cast<int64_t>(layers.size()) == 2 * total,
+              "dln: ", total, " layers need ", 3 * total, " tensors and ", 2 * total, " ints, got ", linear.size(), " and ",
+              layers.size());
+  std::vector<K::Chain> chains;
+  int64_t k = 0;
+  for (size_t c = 0; c < names.size(); ++c) {
+    K::Chain chain;
+    chain.name = names[c];
+    for (int64_t i = 0; i < lengths[c]; ++i, ++k) {
+      const at::Tensor &weight = linear[3 * k], &scales = linear[3 * k + 1], &bias = linear[3 * k + 2];
+      K::LinearLayer l;
+      l.in = static_cast<int>(layers[2 * k]);
+      l.relu = layers[2 * k + 1] != 0;
+      TORCH_CHECK(weight.dim() == 2 && weight.is_contiguous(), "dln: ", names[c], " layer ", i,
+                  ": weight must be a contiguous 2-D tensor");
+      l.out = static_cast<int>(weight.size(0));
+      if (weight.scalar_type() == at::kHalf) {
+        TORCH_CHECK(weight.size(1) == l.in, "dln: ", names[c], " layer ", i, ": weight must be [", l.out, ", ", l.in, "]");
+        l.w16 = reinterpret_cast<const uint16_t*>(weight.data_ptr<at::Half>());
+      } else {
+        TORCH_CHECK(weight.scalar_type() == at::kChar, "dln: ", names[c], " layer ", i, ": weight must be float16 or int8");
+        const int padded = K::q8_padded_in(l.in);
+        TORCH_CHECK(weight.size(1) == padded, "dln: ", names[c], " layer ", i, ": int8 weight must be [", l.out, ", ",
+                    padded, "]");
+        TORCH_CHECK(scales.dim() == 2 && scales.size(0) == l.out && scales.size(1) == padded / K::kQ8Group,
+                    "dln: ", names[c], " layer ", i, ": scales must be [", l.out, ", ", padded / K::kQ8Group, "]");
+        l.w8 = weight.data_ptr<int8_t>();
+        l.scales = float_data(scales, "scales");
+      }
+      TORCH_CHECK(bias.numel() == l.out, "dln: ", names[c], " layer ", i, ": bias must have ", l.out, " values");
+      l.bias = float_data(bias, "bias");
+      chain.layers.push_back(l);
+    }
+    chains.push_back(std::move(chain));
+  }
+  return chains;
+}
+
+// the scale tensors' values, concatenated, with their expected count
+std::vector<float> scales_from(at::TensorList scales, size_t expected, const char* what) {
+  std::vector<float> values;
+  for (const at::Tensor& t : scales) {
+    const at::Tensor c = t.contiguous();
+    check_float(c, "scale");
+    values.insert(values.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  }
+  TORCH_CHECK(values.size() == expected, "dln: ", what, " scales must hold ", expected, " values, got ", values.size());
+  return values;
+}
+
+at::Tensor contiguous_float(const at::Tensor& t, const char* name) {
+  check_float(t, name);
+  return t.contiguous();
+}
+
+// The proposed policy. scales: lidar (1), position (1), odom (2), cmd (2), the planner's
+// plan scale (4: head output -> L), the controller's (4: L -> f_l input).
+std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> proposed_forward(
+    const at::Tensor& ranges, const at::Tensor& plan, const at::Tensor& odom, const at::Tensor& people,
+    const at::Tensor& people_mask, at::TensorList lidar, at::TensorList linear, at::IntArrayRef layers,
+    at::IntArrayRef chain_lengths, at::TensorList scales) {
+  TORCH_CHECK(ranges.dim() == 2, "dln: proposed_forward ranges must be [B, beams]");
+  const int64_t batch = ranges.size(0), beams = ranges.size(1);
+  TORCH_CHECK(plan.dim() == 3 && plan.size(0) == batch && plan.size(2) == 2, "dln: plan must be [B, points, 2]");
+  TORCH_CHECK(odom.dim() == 2 && odom.size(0) == batch && odom.size(1) == 2, "dln: odom must be [B, 2]");
+  TORCH_CHECK(people.dim() == 3 && people.size(0) == batch, "dln: people must be [B, P, 2k]");
+  TORCH_CHECK(people_mask.dim() == 2 && people_mask.size(0) == batch && people_mask.size(1) == people.size(1),
+              "dln: people_mask must be [B, ", people.size(1), "]");
+  K::ProposedNet net;
+  net.lidar = lidar_from(lidar, beams);
+  std::vector<K::Chain> c = chains_from(linear, layers, chain_lengths,
+                                        {"planner.f_r", "planner.f_g", "planner.f_h.rows", "planner.f_h.fc",
+                                         "planner.f_o", "planner.attention", "planner.head", "controller.f_l",
+                                         "controller.attention", "controller.head"});
+  net.f_r = c[0], net.f_g = c[1], net.f_h_rows = c[2], net.f_h_fc = c[3], net.f_o = c[4];
+  net.attention_a = c[5], net.head_a = c[6], net.f_l = c[7], net.attention_b = c[8], net.head_b = c[9];
+  net.plan_points = static_cast<int>(plan.size(1));
+  net.max_people = static_cast<int>(people.size(1));
+  net.people_dim = static_cast<int>(people.size(2));
+  net.future_steps = net.head_a.out() / 4;
+  const std::vector<float> s = scales_from(scales, 14, "proposed_forward");
+  net.lidar_scale = s[0];
+  net.position_scale = s[1];
+  std::copy(s.begin() + 2, s.begin() + 4, net.odom_scale);
+  std::copy(s.begin() + 4, s.begin() + 6, net.cmd_scale);
+  std::copy(s.begin() + 6, s.begin() + 10, net.plan_out_scale);
+  std::copy(s.begin() + 10, s.begin() + 14, net.plan_in_scale);
+  try {
+    TORCH_CHECK(net.head_a.out() % 4 == 0, "dln: planner.head must give 4 values per pose");
+    K::check(net);
+  } catch (const K::KernelError& e) {
+    TORCH_CHECK(false, "dln: ", e.what());
+  }
+  const at::Tensor rc = contiguous_float(ranges, "ranges"), pc = contiguous_float(plan, "plan"),
+                   oc = contiguous_float(odom, "odom"), hc = contiguous_float(people, "people"),
+                   mc = contiguous_float(people_mask, "people_mask");
+  at::Tensor cmd = at::empty({batch, 2}, ranges.options());
+  at::Tensor local_plan = at::empty({batch, net.future_steps, 4}, ranges.options());
+  at::Tensor a = at::empty({batch, 4}, ranges.options()), b = at::empty({batch, 3}, ranges.options());
+  for (int64_t i = 0; i < batch; ++i) {
+    K::ProposedInput in;
+    in.ranges = rc.data_ptr<float>() + i * beams;
+    in.plan = pc.data_ptr<float>() + i * 2 * net.plan_points;
+    in.odom = oc.data_ptr<float>() + i * 2;
+    in.people = hc.data_ptr<float>() + i * net.max_people * net.people_dim;
+    in.people_mask = mc.data_ptr<float>() + i * net.max_people;
+    K::ProposedOutput out;
+    out.cmd = cmd.data_ptr<float>() + i * 2;
+    out.local_plan = local_plan.data_ptr<float>() + i * 4 * net.future_steps;
+    out.a = a.data_ptr<float>() + i * 4;
+    out.b = b.data_ptr<float>() + i * 3;
+    K::proposed_forward(net, in, out);
+  }
+  return {cmd, local_plan, a, b};
+}
+
+// GC and TC. extra [B, ...] (flattened per row); scales: lidar (1), extra (1 for all
+// values or one per value), cmd (2). Returns (cmd [B, 2], an empty [B, 0] attention: the baselines have none).
+std::tuple<at::Tensor, at::Tensor> concat_controller_forward(const at::Tensor& ranges, const at::Tensor& extra,
+                                                             at::TensorList lidar, at::TensorList linear,
+                                                             at::IntArrayRef layers, at::TensorList scales) {
+  TORCH_CHECK(ranges.dim() == 2, "dln: concat_controller_forward ranges must be [B, beams]");
+  const int64_t batch = ranges.size(0), beams = ranges.size(1);
+  TORCH_CHECK(extra.dim() >= 2 && extra.size(0) == batch, "dln: extra must be [B, ...]");
+  const int64_t extras = batch ? extra.numel() / batch : 0;
+  K::ConcatControllerNet net;
+  net.lidar = lidar_from(lidar, beams);
+  net.head = chains_from(linear, layers, {static_cast<int64_t>(layers.size() / 2)}, {"head"})[0];
+  // one extra scale for all values (TC: positions / 5 m) or one per value (GC)
+  const size_t given = scales.size() == 3 ? static_cast<size_t>(scales[1].numel()) : 0;
+  const std::vector<float> s =
+      scales_from(scales, 3 + (given == 1 ? 1 : static_cast<size_t>(extras)), "concat_controller_forward");
+  net.lidar_scale = s[0];
+  if (given == 1) net.extra_scale.assign(static_cast<size_t>(extras), s[1]);
+  else net.extra_scale.assign(s.begin() + 1, s.end() - 2);
+  std::copy(s.end() - 2, s.end(), net.cmd_scale);
+  try {
+    K::check(net);
+  } catch (const K::KernelError& e) {
+    TORCH_CHECK(false, "dln: ", e.what());
+  }
+  const at::Tensor rc = contiguous_float(ranges, "ranges"), ec = contiguous_float(extra, "extra");
+  at::Tensor cmd = at::empty({batch, 2}, ranges.options());
+  for (int64_t i = 0; i < batch; ++i) {
+    K::concat_controller_forward(net, rc.data_ptr<float>() + i * beams, ec.data_ptr<float>() + i * extras,
+                                 cmd.data_ptr<float>() + i * 2);
+  }
+  return {cmd, at::empty({batch, 0}, ranges.options())};
+}
+
 }  // namespace
 
 TORCH_LIBRARY(dln, m) {
@@ -167,4 +360,11 @@ TORCH_LIBRARY(dln, m) {
   m.def("conv1d_k3_f43(Tensor x, Tensor u, Tensor bias, Tensor? residual, bool relu) -> Tensor", &conv1d_k3_f43);
   m.def("stem_conv_maxpool(Tensor x, Tensor weight, Tensor bias) -> Tensor", &stem_conv_maxpool);
   m.def("avg_pool3_flatten(Tensor x) -> Tensor", &avg_pool3_flatten);
+  m.def("proposed_forward(Tensor ranges, Tensor plan, Tensor odom, Tensor people, Tensor people_mask, "
+        "Tensor[] lidar, Tensor[] linear, int[] layers, int[] chain_lengths, Tensor[] scales) "
+        "-> (Tensor, Tensor, Tensor, Tensor)",
+        &proposed_forward);
+  m.def("concat_controller_forward(Tensor ranges, Tensor extra, Tensor[] lidar, Tensor[] linear, int[] layers, "
+        "Tensor[] scales) -> (Tensor, Tensor)",
+        &concat_controller_forward);
 }

@@ -297,3 +297,222 @@ TEST(PolicyKernels, AvgPoolAndBadSizes) {
   EXPECT_THROW(K::stem_conv_maxpool(x.data(), 6, x.data(), x.data(), 1, y.data()), K::KernelError);
   EXPECT_THROW(K::avg_pool3(nullptr, 1, 3, y.data()), K::KernelError);
 }
+
+// ---- whole networks (networks.hpp) ------------------------------------------------------
+
+#include "dln/policy_kernels/networks.hpp"
+
+namespace {
+
+// A small proposed network with random weights; owns every buffer the net points into.
+struct SmallProposed {
+  static constexpr int kBeams = 30, kChannels = 4, kDim = 8, kPlan = 3, kPeople = 4, kPeopleDim = 6, kSteps = 2;
+  std::vector<std::vector<float>> floats;
+  std::vector<std::vector<uint16_t>> halves;
+  std::vector<std::vector<int8_t>> bytes;
+  K::ProposedNet net;
+  uint32_t seed = 11;
+
+  const float* keep(std::vector<float> v) {
+    floats.push_back(std::move(v));
+    return floats.back().data();
+  }
+  K::LinearLayer layer(int in, int out, bool relu, bool int8) {
+    K::LinearLayer l;
+    l.in = in;
+    l.out = out;
+    l.relu = relu;
+    const std::vector<float> w = randoms(static_cast<size_t>(in) * out, seed++, 0.4f);
+    if (int8) {
+      const int padded = K::q8_padded_in(in), groups = padded / K::kQ8Group;
+      std::vector<int8_t> q(static_cast<size_t>(out) * padded, 0);
+      std::vector<float> scales(static_cast<size_t>(out) * groups, 0.01f);
+      for (int o = 0; o < out; ++o)
+        for (int i = 0; i < in; ++i)
+          q[static_cast<size_t>(o) * padded + i] = static_cast<int8_t>(std::lround(w[static_cast<size_t>(o) * in + i] * 100.0f));
+      bytes.push_back(std::move(q));
+      l.w8 = bytes.back().data();
+      l.scales = keep(scales);
+    } else {
+      std::vector<uint16_t> h(w.size());
+      for (size_t i = 0; i < w.size(); ++i) h[i] = K::float_to_half(w[i]);
+      halves.push_back(std::move(h));
+      l.w16 = halves.back().data();
+    }
+    l.bias = keep(randoms(static_cast<size_t>(out), seed++, 0.1f));
+    return l;
+  }
+  K::Chain chain(const char* name, std::vector<int> sizes, bool last_relu, int int8_layer = -1) {
+    K::Chain c;
+    c.name = name;
+    for (size_t i = 0; i + 1 < sizes.size(); ++i) {
+      c.layers.push_back(layer(sizes[i], sizes[i + 1], i + 2 < sizes.size() || last_relu,
+                               static_cast<int>(i) == int8_layer));
+    }
+    return c;
+  }
+  SmallProposed() {
+    floats.reserve(64);   // pointers into the vectors must stay valid
+    halves.reserve(64);
+    bytes.reserve(64);
+    net.lidar.beams = kBeams;
+    net.lidar.channels = kChannels;
+    net.lidar.stem_weight = keep(randoms(kChannels * 7, seed++, 0.5f));
+    net.lidar.stem_bias = keep(randoms(kChannels, seed++, 0.1f));
+    for (int i = 0; i < 4; ++i) {
+      std::vector<float> u(6 * kChannels * kChannels);
+      K::winograd_f43_weights(randoms(kChannels * kChannels * 3, seed++, 0.3f).data(), kChannels, kChannels, u.data());
+      net.lidar.conv_u[i] = keep(u);
+      net.lidar.conv_bias[i] = keep(randoms(kChannels, seed++, 0.1f));
+    }
+    const int map = net.lidar.out_dim();
+    net.f_r = chain("planner.f_r", {map, kDim}, true, 0);
+    net.f_g = chain("planner.f_g", {2 * kPlan, 5, kDim}, true);
+    net.f_h_rows = chain("planner.f_h.rows", {kPeopleDim, 6, 7}, true);
+    net.f_h_fc = chain("planner.f_h.fc", {7, kDim}, true, 0);
+    net.f_o = chain("planner.f_o", {2, 5, kDim}, true);
+    net.attention_a = chain("planner.attention", {4 * kDim, 6, 4}, false);
+    net.head_a = chain("planner.head", {4 * kDim, 9, 4 * kSteps}, false, 0);
+    net.f_l = chain("controller.f_l", {4 * kSteps, 5, kDim}, true);
+    net.attention_b = chain("controller.attention", {3 * kDim, 6, 3}, false);
+    net.head_b = chain("controller.head", {3 * kDim, 7, 2}, false);
+    net.plan_points = kPlan;
+    net.max_people = kPeople;
+    net.people_dim = kPeopleDim;
+    net.future_steps = kSteps;
+    net.lidar_scale = 0.1f;
+    net.position_scale = 0.2f;
+  }
+};
+
+struct ProposedRun {
+  float cmd[2], plan[4 * SmallProposed::kSteps], a[4], b[3];
+};
+
+ProposedRun run(const K::ProposedNet& net, const std::vector<float>& ranges, const std::vector<float>& people,
+                const std::vector<float>& mask) {
+  const float plan[2 * SmallProposed::kPlan] = {1.0f, 0.1f, 2.0f, 0.3f, 3.0f, 0.2f};
+  const float odom[2] = {0.3f, -0.2f};
+  ProposedRun r;
+  K::ProposedInput in;
+  in.ranges = ranges.data();
+  in.plan = plan;
+  in.odom = odom;
+  in.people = people.data();
+  in.people_mask = mask.data();
+  K::ProposedOutput out;
+  out.cmd = r.cmd;
+  out.local_plan = r.plan;
+  out.a = r.a;
+  out.b = r.b;
+  K::proposed_forward(net, in, out);
+  return r;
+}
+
+std::vector<float> uniform_ranges(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.3f, 10.0f);
+  std::vector<float> r(SmallProposed::kBeams);
+  for (auto& x : r) x = u(rng);
+  return r;
+}
+
+}  // namespace
+
+TEST(PolicyNetworks, ProposedAttentionIsADistributionAndPaddedRowsChangeNothing) {
+  SmallProposed s;
+  K::check(s.net);
+  const std::vector<float> ranges = uniform_ranges(5);
+  std::vector<float> people = randoms(SmallProposed::kPeople * SmallProposed::kPeopleDim, 9, 2.0f);
+  const std::vector<float> mask = {1.0f, 0.0f, 1.0f, 0.0f};
+  const ProposedRun base = run(s.net, ranges, people, mask);
+  float sum_a = 0.0f, sum_b = 0.0f;
+  for (float x : base.a) {
+    EXPECT_GT(x, 0.0f);
+    sum_a += x;
+  }
+  for (float x : base.b) {
+    EXPECT_GT(x, 0.0f);
+    sum_b += x;
+  }
+  EXPECT_NEAR(sum_a, 1.0f, 1e-6);
+  EXPECT_NEAR(sum_b, 1.0f, 1e-6);
+  // junk in the padded rows (1 and 3) must not matter; a real row's value must
+  for (int i = 0; i < SmallProposed::kPeopleDim; ++i) {
+    people[1 * SmallProposed::kPeopleDim + i] = 1e6f;
+    people[3 * SmallProposed::kPeopleDim + i] = std::nanf("");
+  }
+  const ProposedRun junk = run(s.net, ranges, people, mask);
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(junk.cmd[i], base.cmd[i]);
+  for (int i = 0; i < 4 * SmallProposed::kSteps; ++i) EXPECT_EQ(junk.plan[i], base.plan[i]);
+  people[0] += 3.0f;
+  const ProposedRun moved = run(s.net, ranges, people, mask);
+  EXPECT_NE(moved.cmd[0], base.cmd[0]);
+  // nobody at all: a valid output, different from with people
+  const ProposedRun nobody = run(s.net, ranges, people, std::vector<float>(SmallProposed::kPeople, 0.0f));
+  EXPECT_TRUE(std::isfinite(nobody.cmd[0]) && std::isfinite(nobody.cmd[1]));
+  EXPECT_NE(nobody.cmd[0], base.cmd[0]);
+}
+
+TEST(PolicyNetworks, PeopleRowOrderDoesNotMatter) {
+  // PointNet's max-pool: the same people in other rows give the same output, bit for bit
+  SmallProposed s;
+  const std::vector<float> ranges = uniform_ranges(6);
+  const int dim = SmallProposed::kPeopleDim;
+  std::vector<float> people = randoms(SmallProposed::kPeople * dim, 10, 2.0f);
+  const ProposedRun base = run(s.net, ranges, people, {1.0f, 1.0f, 1.0f, 0.0f});
+  std::vector<float> swapped = people;
+  for (int i = 0; i < dim; ++i) std::swap(swapped[i], swapped[2 * dim + i]);
+  const ProposedRun other = run(s.net, ranges, swapped, {1.0f, 1.0f, 1.0f, 0.0f});
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(other.cmd[i], base.cmd[i]);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(other.a[i], base.a[i]);
+  // and each real person counts: dropping the third changes the answer
+  const ProposedRun fewer = run(s.net, ranges, people, {1.0f, 1.0f, 0.0f, 0.0f});
+  EXPECT_NE(fewer.a[2], base.a[2]);
+}
+
+TEST(PolicyNetworks, CheckNamesTheLayerThatDoesNotFit) {
+  SmallProposed s;
+  s.net.f_g.layers[1].in = 4;   // the layer before gives 5
+  try {
+    K::check(s.net);
+    FAIL() << "no KernelError";
+  } catch (const K::KernelError& e) {
+    EXPECT_NE(std::string(e.what()).find("planner.f_g layer 1 takes 4 inputs, the layer before gives 5"),
+              std::string::npos)
+        << e.what();
+  }
+  SmallProposed t;
+  t.net.plan_points = 4;   // f_g takes 2 x 3
+  EXPECT_THROW(K::check(t.net), K::KernelError);
+  SmallProposed u;
+  u.net.head_b.layers.back().w16 = nullptr;
+  EXPECT_THROW(K::check(u.net), K::KernelError);
+}
+
+TEST(PolicyNetworks, ConcatControllerScalesItsInputsAndOutputs) {
+  SmallProposed s;   // borrows its lidar
+  K::ConcatControllerNet net;
+  net.lidar = s.net.lidar;
+  net.head = s.chain("head", {net.lidar.out_dim() + 3, 6, 2}, false, 0);
+  net.lidar_scale = 0.1f;
+  net.extra_scale = {0.5f, 0.25f, 2.0f};
+  net.cmd_scale[0] = 0.6f;
+  net.cmd_scale[1] = 1.2f;
+  K::check(net);
+  const std::vector<float> ranges = uniform_ranges(7);
+  const float extra[3] = {0.4f, 2.0f, -0.1f};
+  float cmd[2];
+  K::concat_controller_forward(net, ranges.data(), extra, cmd);
+  // the same by hand: lidar map, concatenation, the head, the command scale
+  std::vector<float> scaled(ranges.size()), concat(static_cast<size_t>(net.lidar.out_dim() + 3));
+  for (size_t i = 0; i < ranges.size(); ++i) scaled[i] = ranges[i] * 0.1f;
+  K::lidar_resnet(net.lidar, scaled.data(), concat.data());
+  for (int i = 0; i < 3; ++i) concat[net.lidar.out_dim() + i] = extra[i] * net.extra_scale[i];
+  float head[2];
+  K::run_chain(net.head, concat.data(), head);
+  EXPECT_EQ(cmd[0], head[0] * 0.6f);
+  EXPECT_EQ(cmd[1], head[1] * 1.2f);
+  net.extra_scale.pop_back();   // the head takes one more input than it would get
+  EXPECT_THROW(K::check(net), K::KernelError);
+}

@@ -210,3 +210,49 @@ def test_a_second_kernel_library_is_refused(tmp_path):
     with pytest.raises(deploy.OpsError, match="already loaded") as e:
         deploy.load_ops(str(other))
     assert str(other) in str(e.value) and first in str(e.value)
+
+
+@pytest.mark.parametrize("method", P.METHODS)
+def test_fused_network_equals_the_layer_by_layer_deployed_model(samples, method):
+    """The one-operator form (dln::proposed_forward, dln::concat_controller_forward) runs the
+    same kernels as the layer-by-layer deployed model: equal to float rounding, batched and
+    at batch 1, and its operator lists are the children's own buffers (a state dict loaded
+    into it takes effect)."""
+    model = _trained_like(P.build_eager(method, SPEC))
+    layered = deploy.deployable(model, fused=False)
+    fused = deploy.deployable(model)
+    assert type(fused).__name__.startswith("Fused")
+    args = P.input_tensors(method, samples)
+    with torch.no_grad():
+        ref, got = layered(*args), fused(*args)
+        assert [x.shape for x in got] == [x.shape for x in ref]
+        assert P.max_abs_diff(ref, got) <= 1e-5
+        for i in (0, 5, 33):
+            one = fused(*(a[i:i + 1] for a in args))
+            assert P.max_abs_diff([x[i:i + 1] for x in ref], one) <= 1e-5
+        other = deploy.deployable(_trained_like(P.build_eager(method, SPEC)))
+        for p in other.buffers():
+            if p.is_floating_point():
+                p.add_(0.01)   # other weights (the int8 ones stay: their scales change)
+        before = other(*args)
+        other.load_state_dict(fused.state_dict())
+        assert P.max_abs_diff(before, got) > 1e-3
+        assert P.max_abs_diff(other(*args), got) == 0.0
+
+
+def test_fused_operator_names_what_does_not_fit(samples):
+    model = deploy.deployable(_trained_like(P.build_eager("proposed", SPEC)))
+    args = P.input_tensors("proposed", samples)
+    scales = [model.planner.scales.lidar, model.planner.scales.position, model.planner.scales.odom,
+              model.controller.scales.cmd, model.planner.plan_scale, model.controller.plan_scale]
+    lengths = list(model.chain_lengths)
+    lengths[1], lengths[2] = lengths[1] + 1, lengths[2] - 1   # f_g takes a layer of f_h's rows
+    with pytest.raises(RuntimeError, match="planner.f_g layer 2"):
+        torch.ops.dln.proposed_forward(*args, model.lidar_weights, model.linear_weights, model.layer_spec, lengths,
+                                       scales)
+    with pytest.raises(RuntimeError, match="scales must hold 14 values"):
+        torch.ops.dln.proposed_forward(*args, model.lidar_weights, model.linear_weights, model.layer_spec,
+                                       model.chain_lengths, scales[:-1])
+    with pytest.raises(RuntimeError, match="plan must be"):
+        torch.ops.dln.proposed_forward(args[0], args[1][:, :, :1], *args[2:], model.lidar_weights,
+                                       model.linear_weights, model.layer_spec, model.chain_lengths, scales)
