@@ -135,3 +135,43 @@ def test_frozen_policy_matches_the_file(models, samples):
         args = P.input_tensors(method, samples)
         with torch.no_grad():
             assert P.max_abs_diff(plain(*args), frozen(*args)) <= 1e-5
+
+
+def test_a_prepared_scan_gives_the_same_decision(models, samples):
+    """prepare(scan) runs the proposed policy's scan-only part early (the lockstep node, while
+    G is on its way); decide() on that scan must then give the same decision bit for bit,
+    and a prepared scan must never be used for another scan."""
+    nav = D.DeepNavigator("proposed", models["proposed"])
+    assert nav.can_prepare
+    nav.update_people(10.0, [(3, 1.5, 0.4)])
+    scan = _scan(value=2.5)
+    scan.ranges[:200] = 1.2
+    plain = _decide(nav, scan=scan)
+    assert nav.prepare(scan)
+    early = _decide(nav, scan=scan)
+    assert nav.prepared_used == 1
+    assert (early.v, early.w) == (plain.v, plain.w)
+    np.testing.assert_array_equal(early.local_plan, plain.local_plan)
+    assert early.attention == plain.attention
+    # prepared for one scan, asked about another (other ranges, same stamp): computed afresh
+    nav.prepare(scan)
+    other = _scan(value=6.0)
+    fresh = _decide(nav, scan=other)
+    assert nav.prepared_used == 1
+    assert (fresh.v, fresh.w) != (plain.v, plain.w)
+    nav2 = D.DeepNavigator("proposed", models["proposed"])
+    nav2.update_people(10.0, [(3, 1.5, 0.4)])
+    assert (_decide(nav2, scan=other).v, _decide(nav2, scan=other).w) == (fresh.v, fresh.w)
+    # the baselines have no scan-only part worth splitting: prepare says so
+    assert not D.DeepNavigator("gc", models["gc"]).prepare(scan)
+
+
+def test_the_two_part_forward_equals_forward(models, samples):
+    for frozen in (False, True):
+        module, _ = P.load_policy(models["proposed"], frozen=frozen)
+        args = P.input_tensors("proposed", samples)
+        with torch.no_grad():
+            whole = module(*args)
+            parts = module.forward_from_lidar_features(module.lidar_features(args[0]), *args)
+        for x, y in zip(whole, parts):
+            assert torch.equal(x, y)
