@@ -79,10 +79,6 @@ class DeepNavigator:
         self.people = F.PeopleHistory(self.spec)
         self.people_seen = False
         self.outside_beams = None  # model beams outside the sensor's field of view (warn once)
-        # the fused proposed policy runs in two parts when the scan comes first (prepare)
-        self.can_prepare = all(hasattr(self.module, m) for m in ("lidar_features", "forward_from_lidar_features"))
-        self._prepared = None      # (scan ranges object, stamp, network ranges, outside beams, f_r)
-        self.prepared_used = 0     # decisions that used a prepared scan
 
     def reset(self):
         """A new episode or goal: forget the people."""
@@ -93,20 +89,6 @@ class DeepNavigator:
         """A tracker message: (id, x, y) per person in the odom frame."""
         self.people.update(stamp, people_odom)
         self.people_seen = True
-
-    def prepare(self, scan: Scan) -> bool:
-        """Runs the part of the policy that reads only the scan (the proposed policy's lidar
-        ResNet and f_r) now, so that ``decide`` for this same scan runs only the rest. The
-        lockstep node calls it when the scan arrives, while the planner is still computing G.
-        The decision is the same bit for bit; False when the policy has no such part."""
-        if not self.can_prepare:
-            return False
-        ranges, outside = F.lidar_input(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min,
-                                        scan.range_max, self.spec, return_outside=True)
-        with self._torch.no_grad():
-            f_r = self.module.lidar_features(self._torch.as_tensor(ranges[None], dtype=self._torch.float32))
-        self._prepared = (scan.ranges, scan.stamp, ranges, outside, f_r)
-        return True
 
     def _stale(self, now, stamps):
         for name, stamp in stamps:
@@ -137,14 +119,8 @@ class DeepNavigator:
         if goal_map is not None and math.hypot(goal_map[0] - robot_map[0], goal_map[1] - robot_map[1]) \
                 <= self.safety.goal_tolerance:
             return Decision(0.0, 0.0, "goal")
-        prepared = self._prepared
-        if prepared is not None and prepared[0] is scan.ranges and prepared[1] == scan.stamp:
-            self._prepared = None
-            ranges, outside, lidar_features = prepared[2:]
-        else:
-            ranges, outside = F.lidar_input(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min,
-                                            scan.range_max, self.spec, return_outside=True)
-            lidar_features = None
+        ranges, outside = F.lidar_input(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min,
+                                        scan.range_max, self.spec, return_outside=True)
         self.outside_beams = outside
         arrays = {"ranges": ranges[None]}
         if self.method in ("proposed", "tc"):
@@ -158,11 +134,7 @@ class DeepNavigator:
             people, mask = self.people.features(robot_odom, scan.stamp)
             arrays["people"], arrays["people_mask"] = people[None], mask[None]
         with self._torch.no_grad():
-            if lidar_features is not None:
-                self.prepared_used += 1
-                out = self.module.forward_from_lidar_features(lidar_features, *P.input_tensors(self.method, arrays))
-            else:
-                out = self.module(*P.input_tensors(self.method, arrays))
+            out = self.module(*P.input_tensors(self.method, arrays))
         # plain Python floats from here on: numpy's per-call overhead on 2-element arrays
         # (isfinite, clip) cost more than the arithmetic
         v, w = out[0][0].tolist()

@@ -84,7 +84,7 @@ def load_ops(path: Optional[str] = None) -> str:
 
 
 OPS = ("linear_f16", "linear_q8", "conv1d_k3", "winograd_f43_weights", "conv1d_k3_f43", "stem_conv_maxpool",
-       "avg_pool3_flatten", "proposed_forward", "proposed_lidar_features", "concat_controller_forward")
+       "avg_pool3_flatten", "proposed_forward", "concat_controller_forward")
 
 
 def _ops_loaded() -> bool:
@@ -283,35 +283,13 @@ class FusedProposedPolicy(nn.Module):
         self.layer_spec: List[int] = chains.layers
         self.chain_lengths: List[int] = chains.lengths
 
-    def _scales(self) -> List[torch.Tensor]:
-        p, c = self.planner, self.controller
-        return [p.scales.lidar, p.scales.position, p.scales.odom, c.scales.cmd, p.plan_scale, c.plan_scale]
-
     def forward(self, ranges: torch.Tensor, plan: torch.Tensor, odom: torch.Tensor, people: torch.Tensor,
                 people_mask: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        return torch.ops.dln.proposed_forward(ranges, plan, odom, people, people_mask, self.lidar_weights,
-                                              self.linear_weights, self.layer_spec, self.chain_lengths,
-                                              self._scales())
-
-    # The same forward in two parts, for a caller that has the scan before the other inputs
-    # (the lockstep node: the planner's G comes a few tenths of a millisecond after the
-    # scan): lidar_features(ranges) = f_r, then forward_from_lidar_features(f_r, ...) =
-    # forward(...), bit for bit.
-    @torch.jit.export
-    def lidar_features(self, ranges: torch.Tensor) -> torch.Tensor:
-        return torch.ops.dln.proposed_lidar_features(ranges, self.lidar_weights, self.linear_weights,
-                                                     self.layer_spec, self.chain_lengths, self._scales())
-
-    @torch.jit.export
-    def forward_from_lidar_features(self, lidar_features: torch.Tensor, ranges: torch.Tensor, plan: torch.Tensor,
-                                    odom: torch.Tensor, people: torch.Tensor, people_mask: torch.Tensor
-                                    ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        return torch.ops.dln.proposed_forward(ranges, plan, odom, people, people_mask, self.lidar_weights,
-                                              self.linear_weights, self.layer_spec, self.chain_lengths,
-                                              self._scales(), lidar_features)
-
-
-SPLIT_METHODS = ("lidar_features", "forward_from_lidar_features")   # FusedProposedPolicy's two parts
+        p, c = self.planner, self.controller
+        return torch.ops.dln.proposed_forward(
+            ranges, plan, odom, people, people_mask, self.lidar_weights, self.linear_weights, self.layer_spec,
+            self.chain_lengths, [p.scales.lidar, p.scales.position, p.scales.odom, c.scales.cmd, p.plan_scale,
+                                 c.plan_scale])
 
 
 class _FusedConcatController(nn.Module):

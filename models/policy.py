@@ -249,9 +249,7 @@ def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str
         raise ModelError(f"{path}: not a loadable TorchScript file ({str(e).splitlines()[0]})")
     module.eval()
     if frozen:
-        from models import deploy
-        # keep the fused proposed policy's two-part methods (deploy.SPLIT_METHODS) callable
-        module = torch.jit.freeze(module, preserved_attrs=[m for m in deploy.SPLIT_METHODS if hasattr(module, m)])
+        module = torch.jit.freeze(module)
     return module, card
 
 

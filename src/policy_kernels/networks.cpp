@@ -91,12 +91,6 @@ void check(const ConcatControllerNet& net) {
   check_chain_out(net.head, 2, "(v, w)");
 }
 
-void check_lidar_features(const ProposedNet& net) {
-  check(net.lidar);
-  check(net.f_r);
-  check_chain_in(net.f_r, net.lidar.out_dim(), "the lidar map");
-}
-
 void check(const ProposedNet& net) {
   check(net.lidar);
   for (const Chain* c : {&net.f_r, &net.f_g, &net.f_h_rows, &net.f_h_fc, &net.f_o, &net.attention_a, &net.head_a,
@@ -171,12 +165,6 @@ void concat_controller_forward(const ConcatControllerNet& net, const float* rang
   for (int i = 0; i < 2; ++i) cmd[i] = out[i] * net.cmd_scale[i];
 }
 
-void proposed_lidar_features(const ProposedNet& net, const float* ranges, float* f_r) {
-  std::vector<float> map(static_cast<size_t>(net.lidar.out_dim()));
-  lidar_map(net.lidar, net.lidar_scale, ranges, map.data());
-  run_chain(net.f_r, map.data(), f_r);
-}
-
 void proposed_forward(const ProposedNet& net, const ProposedInput& in, const ProposedOutput& out) {
   const int dim = net.f_r.out();
   const size_t d = static_cast<size_t>(dim);
@@ -187,8 +175,9 @@ void proposed_forward(const ProposedNet& net, const ProposedInput& in, const Pro
   float* f_h = f_r + d;
   float* f_o = f_h + d;
 
-  if (in.f_r) std::copy(in.f_r, in.f_r + d, f_r);
-  else proposed_lidar_features(net, in.ranges, f_r);
+  std::vector<float> map(static_cast<size_t>(net.lidar.out_dim()));
+  lidar_map(net.lidar, net.lidar_scale, in.ranges, map.data());
+  run_chain(net.f_r, map.data(), f_r);
 
   std::vector<float> g(static_cast<size_t>(2 * net.plan_points));
   for (size_t i = 0; i < g.size(); ++i) g[i] = in.plan[i] * net.position_scale;

@@ -255,11 +255,19 @@ at::Tensor contiguous_float(const at::Tensor& t, const char* name) {
   return t.contiguous();
 }
 
-// The proposed policy's weights (dimensions of the inputs not set). scales: lidar (1),
-// position (1), odom (2), cmd (2), the planner's plan scale (4: head output -> L), the
-// controller's (4: L -> f_l input).
-K::ProposedNet proposed_net_from(int64_t beams, at::TensorList lidar, at::TensorList linear, at::IntArrayRef layers,
-                                 at::IntArrayRef chain_lengths, at::TensorList scales) {
+// The proposed policy. scales: lidar (1), position (1), odom (2), cmd (2), the planner's
+// plan scale (4: head output -> L), the controller's (4: L -> f_l input).
+std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> proposed_forward(
+    const at::Tensor& ranges, const at::Tensor& plan, const at::Tensor& odom, const at::Tensor& people,
+    const at::Tensor& people_mask, at::TensorList lidar, at::TensorList linear, at::IntArrayRef layers,
+    at::IntArrayRef chain_lengths, at::TensorList scales) {
+  TORCH_CHECK(ranges.dim() == 2, "dln: proposed_forward ranges must be [B, beams]");
+  const int64_t batch = ranges.size(0), beams = ranges.size(1);
+  TORCH_CHECK(plan.dim() == 3 && plan.size(0) == batch && plan.size(2) == 2, "dln: plan must be [B, points, 2]");
+  TORCH_CHECK(odom.dim() == 2 && odom.size(0) == batch && odom.size(1) == 2, "dln: odom must be [B, 2]");
+  TORCH_CHECK(people.dim() == 3 && people.size(0) == batch, "dln: people must be [B, P, 2k]");
+  TORCH_CHECK(people_mask.dim() == 2 && people_mask.size(0) == batch && people_mask.size(1) == people.size(1),
+              "dln: people_mask must be [B, ", people.size(1), "]");
   K::ProposedNet net;
   net.lidar = lidar_from(lidar, beams);
   std::vector<K::Chain> c = chains_from(linear, layers, chain_lengths,
@@ -268,6 +276,10 @@ K::ProposedNet proposed_net_from(int64_t beams, at::TensorList lidar, at::Tensor
                                          "controller.attention", "controller.head"});
   net.f_r = c[0], net.f_g = c[1], net.f_h_rows = c[2], net.f_h_fc = c[3], net.f_o = c[4];
   net.attention_a = c[5], net.head_a = c[6], net.f_l = c[7], net.attention_b = c[8], net.head_b = c[9];
+  net.plan_points = static_cast<int>(plan.size(1));
+  net.max_people = static_cast<int>(people.size(1));
+  net.people_dim = static_cast<int>(people.size(2));
+  net.future_steps = net.head_a.out() / 4;
   const std::vector<float> s = scales_from(scales, 14, "proposed_forward");
   net.lidar_scale = s[0];
   net.position_scale = s[1];
@@ -275,36 +287,11 @@ K::ProposedNet proposed_net_from(int64_t beams, at::TensorList lidar, at::Tensor
   std::copy(s.begin() + 4, s.begin() + 6, net.cmd_scale);
   std::copy(s.begin() + 6, s.begin() + 10, net.plan_out_scale);
   std::copy(s.begin() + 10, s.begin() + 14, net.plan_in_scale);
-  return net;
-}
-
-std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> proposed_forward(
-    const at::Tensor& ranges, const at::Tensor& plan, const at::Tensor& odom, const at::Tensor& people,
-    const at::Tensor& people_mask, at::TensorList lidar, at::TensorList linear, at::IntArrayRef layers,
-    at::IntArrayRef chain_lengths, at::TensorList scales, const c10::optional<at::Tensor>& f_r) {
-  TORCH_CHECK(ranges.dim() == 2, "dln: proposed_forward ranges must be [B, beams]");
-  const int64_t batch = ranges.size(0), beams = ranges.size(1);
-  TORCH_CHECK(plan.dim() == 3 && plan.size(0) == batch && plan.size(2) == 2, "dln: plan must be [B, points, 2]");
-  TORCH_CHECK(odom.dim() == 2 && odom.size(0) == batch && odom.size(1) == 2, "dln: odom must be [B, 2]");
-  TORCH_CHECK(people.dim() == 3 && people.size(0) == batch, "dln: people must be [B, P, 2k]");
-  TORCH_CHECK(people_mask.dim() == 2 && people_mask.size(0) == batch && people_mask.size(1) == people.size(1),
-              "dln: people_mask must be [B, ", people.size(1), "]");
-  K::ProposedNet net = proposed_net_from(beams, lidar, linear, layers, chain_lengths, scales);
-  net.plan_points = static_cast<int>(plan.size(1));
-  net.max_people = static_cast<int>(people.size(1));
-  net.people_dim = static_cast<int>(people.size(2));
-  net.future_steps = net.head_a.out() / 4;
   try {
     TORCH_CHECK(net.head_a.out() % 4 == 0, "dln: planner.head must give 4 values per pose");
     K::check(net);
   } catch (const K::KernelError& e) {
     TORCH_CHECK(false, "dln: ", e.what());
-  }
-  at::Tensor fc;
-  if (f_r.has_value()) {
-    fc = contiguous_float(*f_r, "f_r");
-    TORCH_CHECK(fc.dim() == 2 && fc.size(0) == batch && fc.size(1) == net.f_r.out(), "dln: f_r must be [", batch, ", ",
-                net.f_r.out(), "] (proposed_lidar_features)");
   }
   const at::Tensor rc = contiguous_float(ranges, "ranges"), pc = contiguous_float(plan, "plan"),
                    oc = contiguous_float(odom, "odom"), hc = contiguous_float(people, "people"),
@@ -319,7 +306,6 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> proposed_forward(
     in.odom = oc.data_ptr<float>() + i * 2;
     in.people = hc.data_ptr<float>() + i * net.max_people * net.people_dim;
     in.people_mask = mc.data_ptr<float>() + i * net.max_people;
-    in.f_r = fc.defined() ? fc.data_ptr<float>() + i * net.f_r.out() : nullptr;
     K::ProposedOutput out;
     out.cmd = cmd.data_ptr<float>() + i * 2;
     out.local_plan = local_plan.data_ptr<float>() + i * 4 * net.future_steps;
@@ -328,25 +314,6 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> proposed_forward(
     K::proposed_forward(net, in, out);
   }
   return {cmd, local_plan, a, b};
-}
-
-// ranges [B, beams] -> f_r [B, 512]: the proposed policy's scan-only part
-at::Tensor proposed_lidar_features(const at::Tensor& ranges, at::TensorList lidar, at::TensorList linear,
-                                   at::IntArrayRef layers, at::IntArrayRef chain_lengths, at::TensorList scales) {
-  TORCH_CHECK(ranges.dim() == 2, "dln: proposed_lidar_features ranges must be [B, beams]");
-  const int64_t batch = ranges.size(0), beams = ranges.size(1);
-  const K::ProposedNet net = proposed_net_from(beams, lidar, linear, layers, chain_lengths, scales);
-  try {
-    K::check_lidar_features(net);
-  } catch (const K::KernelError& e) {
-    TORCH_CHECK(false, "dln: ", e.what());
-  }
-  const at::Tensor rc = contiguous_float(ranges, "ranges");
-  at::Tensor f_r = at::empty({batch, net.f_r.out()}, ranges.options());
-  for (int64_t i = 0; i < batch; ++i) {
-    K::proposed_lidar_features(net, rc.data_ptr<float>() + i * beams, f_r.data_ptr<float>() + i * net.f_r.out());
-  }
-  return f_r;
 }
 
 // GC and TC. extra [B, ...] (flattened per row); scales: lidar (1), extra (1 for all
@@ -394,12 +361,9 @@ TORCH_LIBRARY(dln, m) {
   m.def("stem_conv_maxpool(Tensor x, Tensor weight, Tensor bias) -> Tensor", &stem_conv_maxpool);
   m.def("avg_pool3_flatten(Tensor x) -> Tensor", &avg_pool3_flatten);
   m.def("proposed_forward(Tensor ranges, Tensor plan, Tensor odom, Tensor people, Tensor people_mask, "
-        "Tensor[] lidar, Tensor[] linear, int[] layers, int[] chain_lengths, Tensor[] scales, Tensor? f_r=None) "
+        "Tensor[] lidar, Tensor[] linear, int[] layers, int[] chain_lengths, Tensor[] scales) "
         "-> (Tensor, Tensor, Tensor, Tensor)",
         &proposed_forward);
-  m.def("proposed_lidar_features(Tensor ranges, Tensor[] lidar, Tensor[] linear, int[] layers, int[] chain_lengths, "
-        "Tensor[] scales) -> Tensor",
-        &proposed_lidar_features);
   m.def("concat_controller_forward(Tensor ranges, Tensor extra, Tensor[] lidar, Tensor[] linear, int[] layers, "
         "Tensor[] scales) -> (Tensor, Tensor)",
         &concat_controller_forward);

@@ -87,9 +87,6 @@ struct ProposedInput {
   const float* odom = nullptr;          // [2] v m/s, w rad/s
   const float* people = nullptr;        // [max_people, people_dim] m
   const float* people_mask = nullptr;   // [max_people], > 0.5 = a real person
-  // f_r [f_r.out()] from proposed_lidar_features on these ranges, or nullptr (computed
-  // here): lets a caller run the lidar part as soon as the scan is in
-  const float* f_r = nullptr;
 };
 
 struct ProposedOutput {
@@ -111,9 +108,5 @@ void lidar_resnet(const LidarResNetWeights& lidar, const float* ranges_net, floa
 // cmd [2] from ranges [beams] m and extra [extra_scale.size()].
 void concat_controller_forward(const ConcatControllerNet& net, const float* ranges, const float* extra, float* cmd);
 void proposed_forward(const ProposedNet& net, const ProposedInput& in, const ProposedOutput& out);
-// The part of the proposed policy that reads only the scan: f_r [net.f_r.out()] from
-// ranges [beams] m (the lidar ResNet, then f_r). check_lidar_features validates what it uses.
-void check_lidar_features(const ProposedNet& net);
-void proposed_lidar_features(const ProposedNet& net, const float* ranges, float* f_r);
 
 }  // namespace dln::kernels
