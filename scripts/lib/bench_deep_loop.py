@@ -78,11 +78,22 @@ def default_scenario(out):
     return scenario
 
 
+def make_worker(args, log_dir):
+    """The episode worker, its deep node pinned to a core of its own as scripts/navigate pins
+    it (roslaunchless.controller_cpus), unless --no-pin or the checkout's worker predates
+    pinning (a --vs side from an older tree)."""
+    import inspect
+    import roslaunchless
+    from episode_worker import Worker
+    extra = {}
+    if not args.no_pin and "controller_cpus" in inspect.signature(Worker).parameters:
+        extra["controller_cpus"] = roslaunchless.controller_cpus()
+    return Worker(log_dir, args.scenario, "foyer", 2.0, args.method, args.model_dir, **extra)
+
+
 def side(args):
     """One side of --vs: a worker that runs an episode per line on stdin, one JSON line out."""
-    from episode_worker import Worker
-    worker = Worker(os.path.join(args.out, f"logs_{args.side_name}"), args.scenario, "foyer", 2.0, args.method,
-                    args.model_dir)
+    worker = make_worker(args, os.path.join(args.out, f"logs_{args.side_name}"))
     try:
         probe = LoopProbe()
         print(json.dumps({"ready": True}), flush=True)
@@ -106,7 +117,7 @@ def compare(args):
     try:
         for s, tree in trees.items():
             cmd = [sys.executable, os.path.abspath(__file__), "--side", tree, "--side-name", s, "--scenario",
-                   args.scenario, "--method", args.method, "--out", args.out]
+                   args.scenario, "--method", args.method, "--out", args.out] + (["--no-pin"] if args.no_pin else [])
             procs[s] = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         for s, pr in procs.items():
             line = pr.stdout.readline()
@@ -156,6 +167,7 @@ def main(argv=None):
     p.add_argument("--vs", default=None, metavar="TREE", help="another checkout to compare with, episode by episode")
     p.add_argument("--pairs", type=int, default=6, help="with --vs: episodes per side")
     p.add_argument("--out", default=os.path.join(REPO, "build", "bench", "loop"))
+    p.add_argument("--no-pin", action="store_true", help="leave the deep node's CPU placement to the scheduler")
     p.add_argument("--side", default=None, help=argparse.SUPPRESS)
     p.add_argument("--side-name", default="A", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -165,10 +177,9 @@ def main(argv=None):
         return side(args)
     if args.vs:
         return compare(args)
-    from episode_worker import Worker
     worker = None
     try:
-        worker = Worker(os.path.join(args.out, "logs"), args.scenario, "foyer", 2.0, args.method, args.model_dir)
+        worker = make_worker(args, os.path.join(args.out, "logs"))
         probe = LoopProbe()
         latencies, rtfs, missed = [], [], 0
         for i in range(args.episodes):

@@ -134,9 +134,10 @@ class EpisodeRunner:
 
 class Worker:
     def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
-                 lockstep=True):
+                 lockstep=True, controller_cpus=None):
         """controller: navstack (serves the tasks' expert / baseline methods) or a deep
-        policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD)."""
+        policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD).
+        controller_cpus: pin the controller node to these CPUs (roslaunchless.controller_cpus)."""
         self.controller = controller
         self.stack = Stack(log_dir)
         self.stack.start_master(use_sim_time=False)
@@ -154,12 +155,12 @@ class Worker:
             "min_state_subscribers": 1, "lockstep_timeout": lockstep_timeout, "lockstep": "true" if lockstep else "false"})
         self.stack.node("global_planner", "global_planner_node")
         if controller == "navstack":
-            self.stack.node("navstack", "navstack_node", {"mode": "expert"})
+            self.stack.node("navstack", "navstack_node", {"mode": "expert"}, cpus=controller_cpus)
         elif controller in DEEP_METHODS:
             params = {"method": controller, "lockstep": "true" if lockstep else "false"}
             if model_dir:
                 params["model_dir"] = model_dir
-            self.stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params)
+            self.stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params, cpus=controller_cpus)
         else:
             raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
         self.stack.node(RECORDER.lstrip("/"), "episode_recorder_node")

@@ -31,6 +31,8 @@ def parse_args(argv=None):
     p.add_argument("--out", default=None, help="output folder (default results/navigate/SCENARIO_METHOD)")
     p.add_argument("--realtime", action="store_true", help="free-running at wall-clock speed instead of lockstep")
     p.add_argument("--no-record", action="store_true", help="do not keep the bag (it is still scored)")
+    p.add_argument("--no-pin", action="store_true", help="do not give the controller a CPU of its own "
+                   "(default: the last CPU, with two or more)")
     p.add_argument("--gui", action="store_true", help="also start rviz (scripts/rviz/deep_local_nav.rviz); "
                    "best with --realtime")
     r = p.add_argument_group("real robot (--robot): map server, planner and controller only, wall time")
@@ -179,8 +181,10 @@ def main(argv=None):
     worker = None
     try:  # the worker's Stack reaps every process it started at exit, on SIGINT and SIGTERM too
         controller = "navstack" if args.method in ("navstack", "expert") else args.method
+        from roslaunchless import controller_cpus
         worker = Worker(os.path.join(out, "logs"), scenario, scn.get("map", "foyer"), 2.0, controller,
-                        args.model_dir, lockstep=not args.realtime)
+                        args.model_dir, lockstep=not args.realtime,
+                        controller_cpus=None if args.no_pin else controller_cpus())
         print(f"navigate: ROS master on {worker.stack.uri}; scenario {scenario}; method {args.method}"
               + (f" ({card['parameters']} parameters, trained on {card.get('training', {}).get('samples', '?')} "
                  f"samples)" if deep else "") + (", real time" if args.realtime else ", lockstep"), flush=True)

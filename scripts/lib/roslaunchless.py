@@ -36,6 +36,18 @@ class StackError(RuntimeError):
     pass
 
 
+def controller_cpus():
+    """The CPU set for the controller of a single lockstep stack (scripts/navigate, scripts/bench
+    loop): the last CPU this process may use, or None with fewer than two. Why: on this 2-core
+    machine a deep node that shares both cores with the simulator, planner and recorder is
+    preempted mid-answer and its rospy threads hand the GIL across cores; on a core of its own
+    (the other nodes keep both) its scan -> cmd_vel p99 fell from 5.0-6.0 to 4.0-4.5 ms in
+    alternated runs (README, Benchmarks). Pools of parallel workers (evaluate, collect) leave
+    placement to the scheduler."""
+    allowed = sorted(os.sched_getaffinity(0))
+    return {allowed[-1]} if len(allowed) >= 2 else None
+
+
 class Stack:
     def __init__(self, log_dir, port=None):
         self.port = port or free_port()
@@ -53,10 +65,12 @@ class Stack:
         self.close()
         sys.exit(128 + signum)
 
-    def start(self, name, argv):
+    def start(self, name, argv, cpus=None):
+        """cpus: a set of CPU numbers the process (and every thread it starts) is pinned to."""
         log = open(os.path.join(self.log_dir, f"{name}.log"), "w")
+        pin = (lambda: os.sched_setaffinity(0, cpus)) if cpus else None
         proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=pin)
         self.procs.append((name, proc, log))
         return proc
 
@@ -80,13 +94,13 @@ class Stack:
         if code != 1:
             raise StackError(f"setParam {name}: {msg}")
 
-    def node(self, name, executable, params=None, remaps=None):
+    def node(self, name, executable, params=None, remaps=None, cpus=None):
         argv = [executable if os.path.isabs(executable) else os.path.join(BIN, executable), f"__name:={name}"]
         for key, value in (params or {}).items():
             argv.append(f"_{key}:={value}")
         for src, dst in (remaps or {}).items():
             argv.append(f"{src}:={dst}")
-        return self.start(name, argv)
+        return self.start(name, argv, cpus=cpus)
 
     def check_alive(self):
         for name, proc, _ in self.procs:

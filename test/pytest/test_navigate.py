@@ -61,3 +61,30 @@ def test_bad_model_one_line(tmp_path, method):
 def test_bad_suite_index(tmp_path):
     r, _ = run(["--suite", "E5", "--index", "100"], tmp_path)
     assert r.returncode == 1 and r.stderr.strip() == "navigate: error: --index 100: suite E5 has 100 test scenarios"
+
+
+def test_controller_pinning(tmp_path):
+    """The stack pins a node (and the threads it starts) to the CPUs asked for, and
+    controller_cpus picks the last allowed CPU when there are two or more."""
+    import sys
+    sys.path.insert(0, os.path.join(REPO, "scripts", "lib"))
+    import roslaunchless
+    allowed = sorted(os.sched_getaffinity(0))
+    cpus = roslaunchless.controller_cpus()
+    if len(allowed) < 2:
+        assert cpus is None
+        pytest.skip("one CPU: nothing to pin")
+    assert cpus == {allowed[-1]}
+    stack = roslaunchless.Stack(str(tmp_path))
+    try:
+        pinned = stack.start("pinned", ["/usr/bin/python3", "-c", "import threading, time; "
+                                        "t = threading.Thread(target=time.sleep, args=(5,)); t.start(); t.join()"],
+                             cpus=cpus)
+        free = stack.start("free", ["sleep", "5"])
+        time.sleep(0.5)
+        assert os.sched_getaffinity(pinned.pid) == cpus
+        for tid in os.listdir(f"/proc/{pinned.pid}/task"):   # its threads too
+            assert os.sched_getaffinity(int(tid)) == cpus
+        assert os.sched_getaffinity(free.pid) == set(allowed)
+    finally:
+        stack.close()
