@@ -320,14 +320,13 @@ class FusedTrajectoryController(_FusedConcatController):
                                                        [self.scales.lidar, self.scales.position, self.scales.cmd])
 
 
+FUSED = {nets.ProposedPolicy: FusedProposedPolicy, nets.GoalController: FusedGoalController,
+         nets.TrajectoryController: FusedTrajectoryController}
+
+
 def _fuse(model: nn.Module) -> nn.Module:
-    if isinstance(model, nets.ProposedPolicy):
-        return FusedProposedPolicy(model)
-    if isinstance(model, nets.GoalController):
-        return FusedGoalController(model)
-    if isinstance(model, nets.TrajectoryController):
-        return FusedTrajectoryController(model)
-    return model   # a part (a LocalPlanner alone, ...): layer by layer
+    fused = FUSED.get(type(model))
+    return fused(model) if fused else model   # a part (a LocalPlanner alone, ...): layer by layer
 
 
 def deployable(model: nn.Module, fused: bool = True) -> nn.Module:
