@@ -22,8 +22,9 @@ Then the whole network runs as one operator (``FusedProposedPolicy``:
 ``dln::proposed_forward``; ``FusedGoalController``/``FusedTrajectoryController``:
 ``dln::concat_controller_forward``; src/policy_kernels/networks.hpp): the same kernels and
 the same arithmetic as the modules' forward code (attention, PointNet's masking, heads),
-without the TorchScript interpreter and the small tensor operations between the kernels,
-which took about 0.4 ms of the proposed policy's 1.05 ms a call. The fused modules keep the
+without the TorchScript interpreter and the small tensor operations between the kernels
+(0.15 ms of the proposed policy's call with warm caches, 0.2-0.3 ms with cold ones,
+measured). The fused modules keep the
 converted layers as their children (the same state dict as the layer-by-layer form, which
 ``deployable(model, fused=False)`` gives and the tests compare against). The deployed model's largest difference from the trained float32
 one is measured at export and written into the model card (``deployed_max_abs_diff``); the
@@ -222,30 +223,28 @@ def _convert(module: nn.Module) -> nn.Module:
     return module
 
 
-def _layers(module: nn.Module) -> List[nn.Module]:
-    """The deployed Linear layers of a (nested) Sequential, in call order."""
+def _layers(module: nn.Module) -> List[Tuple[nn.Module, bool]]:
+    """(layer, its fused ReLU) for the deployed Linear layers of a (nested) Sequential, in call order."""
     if isinstance(module, (HalfLinear, Int8Linear)):
-        return [module]
+        return [(module, module.relu)]
     if isinstance(module, nn.Sequential):
         return [layer for child in module for layer in _layers(child)]
     raise TypeError(f"cannot fuse a {type(module).__name__}: expected deployed Linear layers")
 
 
 class _Chains:
-    """The operator arguments for chains of deployed layers: per layer its weight, scales
-    (an empty tensor for float16) and bias; (in, relu); and the layers per chain."""
+    """The operator arguments for chains of deployed layers, each chain a list of (layer,
+    relu after it): per layer its weight, scales (an empty tensor for float16) and bias;
+    (in, relu); and the layers per chain."""
 
-    def __init__(self, chains: List[List[nn.Module]], relu_override=None):
+    def __init__(self, chains: List[List[Tuple[nn.Module, bool]]]):
         self.tensors: List[torch.Tensor] = []
         self.layers: List[int] = []
         self.lengths: List[int] = []
         no_scales = torch.zeros(0)
-        for c, chain in enumerate(chains):
+        for chain in chains:
             self.lengths.append(len(chain))
-            for i, layer in enumerate(chain):
-                relu = layer.relu
-                if relu_override is not None and (c, i) in relu_override:
-                    relu = relu_override[(c, i)]
+            for layer, relu in chain:
                 if isinstance(layer, Int8Linear):
                     self.tensors += [layer.weight, layer.scales, layer.bias]
                     self.layers += [layer.in_features, int(relu)]
@@ -254,8 +253,10 @@ class _Chains:
                     self.layers += [layer.weight.shape[1], int(relu)]
 
 
-def _attention_chain(attention: nn.Module) -> List[nn.Module]:
-    return [attention.w1, attention.w2]   # nets.Attention: relu(w1) then w2, then softmax
+def _attention_chain(attention: nn.Module) -> List[Tuple[nn.Module, bool]]:
+    # nets.Attention applies its ReLU after w1 itself (w1 is converted without one), then
+    # w2, then the softmax (which the operator does)
+    return [(attention.w1, True), (attention.w2, False)]
 
 
 def _lidar_tensors(lidar: FusedLidarResNet) -> List[torch.Tensor]:
@@ -273,11 +274,9 @@ class FusedProposedPolicy(nn.Module):
         self.planner = policy.planner
         self.controller = policy.controller
         p, c = self.planner, self.controller
-        attention_a, attention_b = 5, 8   # chain indices; w1 has its ReLU in nets.Attention
         chains = _Chains([_layers(p.f_r), _layers(p.f_g), _layers(p.f_h.rows), _layers(p.f_h.fc), _layers(p.f_o),
                           _attention_chain(p.attention), _layers(p.head), _layers(c.f_l),
-                          _attention_chain(c.attention), _layers(c.head)],
-                         relu_override={(attention_a, 0): True, (attention_b, 0): True})
+                          _attention_chain(c.attention), _layers(c.head)])
         self.lidar_weights: List[torch.Tensor] = _lidar_tensors(p.lidar)
         self.linear_weights: List[torch.Tensor] = chains.tensors
         self.layer_spec: List[int] = chains.layers

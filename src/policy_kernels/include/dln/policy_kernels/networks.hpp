@@ -1,9 +1,9 @@
 // Whole deployed policies at batch 1 on the kernels of kernels.hpp, in one call: the
 // lidar ResNet, the Goal/Trajectory Controller (lidar map + an input, concatenated, an
 // MLP head) and the proposed local planner + velocity controller (models/nets.py).
-// Why: run as a TorchScript graph, the proposed policy spends about 0.4 ms of its 1.05 ms
-// a call on the interpreter and on small tensor operations (scaling, stacking, softmax,
-// views) between its 29 kernels; here those are a few loops over stack-sized buffers.
+// Why: run as a TorchScript graph, the proposed policy spent 0.15 ms (warm caches) to
+// 0.3 ms (cold) a call on the interpreter and on small tensor operations (scaling,
+// stacking, softmax, views) between its 29 kernels; here those are a few plain loops.
 //
 // The networks hold pointers to weights owned by the caller (the TorchScript module's
 // buffers); nothing is copied and nothing is kept between calls. `check` validates a
