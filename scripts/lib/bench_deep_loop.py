@@ -6,7 +6,9 @@ as scripts/navigate does, and measures from raw subscribers in the worker's proc
 - scan_to_cmd_ms: per tick, wall time from the scan's arrival to the arrival of the
   cmd_vel that answers it (lockstep: the first command after the scan), i.e. the deep
   node's reaction time including message transport;
-- deep_loop_rtf: simulated seconds per wall second of each whole episode.
+- deep_loop_rtf: simulated seconds per wall second of each whole episode;
+- CPU per tick of each process of the stack (user + system time from /proc, all threads,
+  over the episode, divided by its ticks; "bench" is this process: worker and probe).
 Prints scan_to_cmd_p50_ms, scan_to_cmd_p99_ms and deep_loop_rtf (median over episodes).
 
 --vs TREE compares this checkout with another one (e.g. `git worktree add /tmp/old REV`):
@@ -34,28 +36,68 @@ else:
 from roslaunchless import REPO, StackError  # noqa: E402
 
 
+def cpu_seconds(pid):
+    """User + system CPU seconds of a process and all its threads (None once it is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def stack_pids(worker):
+    """{name: pid} of the worker's nodes (not the master) and of this process."""
+    procs = getattr(getattr(worker, "stack", None), "procs", [])
+    pids = {name: proc.pid for name, proc, _ in procs if name != "master"}
+    pids["bench"] = os.getpid()
+    return pids
+
+
 class LoopProbe:
-    """Arrival times of /scan and /cmd_vel at raw subscribers (no decoding)."""
+    """Arrival times of /scan and /cmd_vel at raw subscribers (no decoding), and every
+    CPU_EVERY scans the CPU times of the stack's processes (so that CPU per tick covers the
+    lockstep loop only, not the goal, the bag and its scoring around it)."""
+
+    CPU_EVERY = 50
 
     def __init__(self):
         import rospy
         self.lock = threading.Lock()
         self.arrivals = {"scan": [], "cmd": []}
+        self.pids = {}
+        self.cpu_marks = []   # (scans so far, {process: CPU s})
         hints = dict(queue_size=100, tcp_nodelay=True)
-        rospy.Subscriber("/scan", rospy.AnyMsg, self._stamp("scan"), **hints)
-        rospy.Subscriber("/cmd_vel", rospy.AnyMsg, self._stamp("cmd"), **hints)
+        rospy.Subscriber("/scan", rospy.AnyMsg, self._on_scan, **hints)
+        rospy.Subscriber("/cmd_vel", rospy.AnyMsg, self._on_cmd, **hints)
 
-    def _stamp(self, kind):
-        def cb(_raw):
-            with self.lock:
-                self.arrivals[kind].append(time.perf_counter())
-        return cb
+    def _on_scan(self, _raw):
+        with self.lock:
+            self.arrivals["scan"].append(time.perf_counter())
+            n = len(self.arrivals["scan"])
+            if n % self.CPU_EVERY == 1:
+                self.cpu_marks.append((n, {name: cpu_seconds(pid) for name, pid in self.pids.items()}))
+
+    def _on_cmd(self, _raw):
+        with self.lock:
+            self.arrivals["cmd"].append(time.perf_counter())
+
+    def _cpu_per_tick(self):
+        """{process: ms of CPU per tick} between the first and the last CPU mark."""
+        if len(self.cpu_marks) < 2:
+            return {}
+        (n0, c0), (n1, c1) = self.cpu_marks[0], self.cpu_marks[-1]
+        return {name: (c1[name] - c0[name]) * 1e3 / (n1 - n0) for name in c0
+                if c0[name] is not None and c1.get(name) is not None}
 
     def episode(self, worker, scenario, method, bag, name):
-        """Runs one episode; (rtf, scan_to_cmd latencies in ms, result)."""
+        """Runs one episode; (rtf, scan_to_cmd latencies in ms, result); result["cpu_ms_per_tick"]
+        is {process: ms}."""
         with self.lock:
             self.arrivals["scan"].clear()
             self.arrivals["cmd"].clear()
+            self.pids = stack_pids(worker)
+            self.cpu_marks = []
         t0 = time.perf_counter()
         res = worker.run({"name": name, "scenario": scenario, "method": method, "bag": bag}, episode_timeout=600)
         wall = time.perf_counter() - t0
@@ -63,9 +105,22 @@ class LoopProbe:
             raise StackError(res.get("error", "episode failed"))
         with self.lock:
             scans, cmds = np.array(self.arrivals["scan"]), np.array(self.arrivals["cmd"])
+            res["cpu_ms_per_tick"] = self._cpu_per_tick()
         idx = np.searchsorted(cmds, scans)  # first command after each scan
         ok = idx < len(cmds)
+        # the lockstep loop alone: first scan to the last command (without the goal, the bag
+        # and its scoring before and after)
+        res["loop_wall_s"] = float(cmds[-1] - scans[0]) if len(scans) and len(cmds) else float("nan")
+        res["episode_wall_s"] = wall
         return res["duration_s"] / wall, ((cmds[idx[ok]] - scans[ok]) * 1e3), res
+
+
+def cpu_summary(per_episode):
+    """'deep_nav 3.01 ms, sim 0.80, ... (total 6.10)' from a list of {process: ms per tick}."""
+    names = sorted({n for ep in per_episode for n in ep}, key=lambda n: -np.median([ep.get(n, 0) for ep in per_episode]))
+    med = {n: float(np.median([ep[n] for ep in per_episode if n in ep])) for n in names}
+    parts = [f"{n} {med[n]:.2f}" + (" ms" if i == 0 else "") for i, n in enumerate(names)]
+    return ", ".join(parts) + f" (total {sum(med.values()):.2f})"
 
 
 def default_scenario(out):
@@ -100,8 +155,8 @@ def side(args):
         for i, _ in enumerate(sys.stdin):
             rtf, lat, res = probe.episode(worker, args.scenario, args.method,
                                           os.path.join(args.out, f"{args.side_name}.bag"), f"{args.side_name}{i}")
-            print(json.dumps({"rtf": rtf, "lat": lat.tolist(), "missed": int(res.get("missed_deadlines", 0))}),
-                  flush=True)
+            print(json.dumps({"rtf": rtf, "lat": lat.tolist(), "missed": int(res.get("missed_deadlines", 0)),
+                              "cpu": res["cpu_ms_per_tick"]}), flush=True)
     finally:
         worker.close()
     return 0
@@ -153,6 +208,7 @@ def compare(args):
         print(f"{prefix}scan_to_cmd_p50_ms: {np.percentile(lat, 50):.2f}")
         print(f"{prefix}scan_to_cmd_p99_ms: {np.percentile(lat, 99):.2f}")
         print(f"{prefix}deep_loop_rtf: {float(np.median([r['rtf'] for r in res[s]])):.1f}")
+        print(f"-- {prefix or 'this '}CPU per tick (median over episodes): {cpu_summary([r.get('cpu', {}) for r in res[s]])}")
     ratios = [a["rtf"] / b["rtf"] for a, b in zip(res["A"], res["B"])]
     print(f"rtf_ratio_median: {float(np.median(ratios)):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f})")
     return 0
@@ -181,15 +237,19 @@ def main(argv=None):
     try:
         worker = make_worker(args, os.path.join(args.out, "logs"))
         probe = LoopProbe()
-        latencies, rtfs, missed = [], [], 0
+        latencies, rtfs, missed, cpus = [], [], 0, []
         for i in range(args.episodes):
             rtf, lat, res = probe.episode(worker, args.scenario, args.method, os.path.join(args.out, f"bench{i}.bag"),
                                           f"bench{i}")
             rtfs.append(rtf)
             latencies.extend(lat.tolist())
             missed += int(res.get("missed_deadlines", 0))
-            print(f"-- episode {i}: {res['outcome']}, {res['duration_s']:.1f} s simulated (rtf {rtf:.1f}), "
-                  f"missed deadlines {res.get('missed_deadlines', 0)}", flush=True)
+            cpus.append(res["cpu_ms_per_tick"])
+            print(f"-- episode {i}: {res['outcome']}, {res['duration_s']:.1f} s simulated (rtf {rtf:.1f}; "
+                  f"loop alone {res['duration_s'] / res['loop_wall_s']:.1f}, {res['loop_wall_s']:.2f} of "
+                  f"{res['episode_wall_s']:.2f} s wall), "
+                  f"missed deadlines {res.get('missed_deadlines', 0)}; CPU per tick: {cpu_summary([cpus[-1]])}",
+                  flush=True)
     except StackError as e:
         print(f"bench loop: error: {e}", file=sys.stderr)
         return 1
@@ -199,6 +259,7 @@ def main(argv=None):
     lat = np.array(latencies)
     print(f"-- {len(lat)} ticks; scan -> cmd_vel mean {lat.mean():.2f} ms, max {lat.max():.2f} ms; "
           f"missed deadlines {missed}")
+    print(f"-- CPU per tick (median over episodes): {cpu_summary(cpus)}")
     print(f"scan_to_cmd_p50_ms: {np.percentile(lat, 50):.2f}")
     print(f"scan_to_cmd_p99_ms: {np.percentile(lat, 99):.2f}")
     print(f"deep_loop_rtf: {float(np.median(rtfs)):.1f}")

@@ -7,7 +7,11 @@ tf map->odom->base_link->laser, tracked_persons, a straight global plan, G and t
 1. the policy (~method) commands motion: some cmd_vel with v > ~min_v;
 2. every command is within the limits (|v| <= 0.6, |w| <= 1.2);
 3. the scan stops (the rest goes on): the first zero command comes at most ~max_stop_delay
-   (0.5 s) after the last scan, and the robot stays stopped.
+   (0.5 s) after the last scan, and the robot stays stopped;
+4. what rviz shows (deep_nav/markers): the footprint at the robot, and each tracked person
+   (two, one walking) as a body and an id label at a position the tracker sent for that id;
+   with ~expect_local_plan (proposed): local_plan holds 5 poses in map, and attention's
+   a_* and b_* each sum to 1, with attention bars and labels among the markers.
 """
 import math
 import threading
@@ -21,7 +25,11 @@ from geometry_msgs.msg import PoseStamped, TransformStamped, Twist
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import LaserScan
 
-from deep_local_nav.msg import PlannerStatus, TrackedPersons
+from visualization_msgs.msg import MarkerArray
+
+from deep_local_nav.msg import Attention, PlannerStatus, TrackedPerson, TrackedPersons
+
+PEOPLE = {7: (3.0, 2.0), 12: (4.0, -2.5)}   # id: start (x, y) in odom; 7 walks along +y
 
 
 def transform(parent, child, stamp, x=0.0):
@@ -49,8 +57,14 @@ class FreeRunCheck(unittest.TestCase):
         rospy.init_node("deep_free_run_check")
         min_v = rospy.get_param("~min_v", 0.05)
         max_delay = rospy.get_param("~max_stop_delay", 0.5)
+        expect_local_plan = bool(rospy.get_param("~expect_local_plan", False))
         cmds, lock = [], threading.Lock()
+        seen = {"markers": [], "local_plan": [], "attention": []}
         rospy.Subscriber("cmd_vel", Twist, lambda m: cmds.append((time.time(), m.linear.x, m.angular.z)))
+        rospy.Subscriber("deep_nav/markers", MarkerArray, lambda m: seen["markers"].append(m))
+        rospy.Subscriber("local_plan", Path, lambda m: seen["local_plan"].append(m))
+        rospy.Subscriber("attention", Attention, lambda m: seen["attention"].append(m))
+        sent_people = {pid: set() for pid in PEOPLE}
         pubs = {
             "scan": rospy.Publisher("scan", LaserScan, queue_size=10),
             "odom": rospy.Publisher("odom", Odometry, queue_size=10),
@@ -85,6 +99,13 @@ class FreeRunCheck(unittest.TestCase):
             pubs["odom"].publish(odom)
             people = TrackedPersons()
             people.header.stamp, people.header.frame_id = now, "odom"
+            for pid, (x, y) in PEOPLE.items():
+                person = TrackedPerson(id=pid)
+                person.pose.position.x = x
+                person.pose.position.y = y + (0.2 * (6.0 - (t_end - time.time())) if pid == 7 else 0.0)
+                person.pose.orientation.w = 1.0
+                people.persons.append(person)
+                sent_people[pid].add((person.pose.position.x, person.pose.position.y))
             pubs["people"].publish(people)
             pubs["G"].publish(path(now, [0.5 * i for i in range(10)]))
             sub = PoseStamped()
@@ -118,6 +139,37 @@ class FreeRunCheck(unittest.TestCase):
         self.assertLessEqual(delay, max_delay)
         moving_after = [c for c in after if c[0] > zeros[0][0] and (c[1] != 0.0 or c[2] != 0.0)]
         self.assertFalse(moving_after, "moved again without a scan")
+        self.check_viz(seen, sent_people, expect_local_plan)
+
+    def check_viz(self, seen, sent_people, expect_local_plan):
+        self.assertGreaterEqual(len(seen["markers"]), 3, "deep_nav/markers: fewer than 3 arrays in 3 s (2 Hz)")
+        for array in seen["markers"]:
+            by_ns = {}
+            for m in array.markers:
+                by_ns.setdefault(m.ns, []).append(m)
+            fp = by_ns["footprint"][0]
+            self.assertEqual(fp.header.frame_id, "map")
+            self.assertAlmostEqual(fp.pose.position.x, 0.0)   # the robot stays at the map's origin here
+            bodies = {m.id: (m.pose.position.x, m.pose.position.y) for m in by_ns.get("people", [])}
+            labels = {m.id: (m.text, m.pose.position.x, m.pose.position.y) for m in by_ns.get("people_ids", [])}
+            self.assertEqual(set(bodies), set(PEOPLE), f"people markers {sorted(bodies)}")
+            for pid, xy in bodies.items():
+                self.assertIn(xy, sent_people[pid], f"person {pid}'s marker at {xy}: never sent there")
+                self.assertEqual(labels[pid], (str(pid),) + xy, f"person {pid}'s label")
+            if expect_local_plan:
+                self.assertEqual(len(by_ns.get("attention", [])), 7)
+                self.assertEqual(len(by_ns.get("attention_labels", [])), 7)
+        if expect_local_plan:
+            self.assertGreater(len(seen["local_plan"]), 10, "too few local_plan messages")
+            for path in seen["local_plan"]:
+                self.assertEqual((path.header.frame_id, len(path.poses)), ("map", 5))
+                for ps in path.poses:
+                    self.assertTrue(all(map(math.isfinite, (ps.pose.position.x, ps.pose.position.y))))
+                    self.assertAlmostEqual(math.hypot(ps.pose.orientation.z, ps.pose.orientation.w), 1.0, places=6)
+            self.assertGreater(len(seen["attention"]), 10, "too few attention messages")
+            for a in seen["attention"]:
+                self.assertAlmostEqual(a.a_g + a.a_r + a.a_h + a.a_o, 1.0, places=4)
+                self.assertAlmostEqual(a.b_l + a.b_r + a.b_g, 1.0, places=4)
 
 
 if __name__ == "__main__":
