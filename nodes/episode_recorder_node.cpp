@@ -10,7 +10,11 @@
 //
 // Parameters: ~topics (space- or comma-separated; default: every topic an episode bag holds),
 // ~latched (default "/map /tf_static": the latest one goes at the start of every bag),
-// ~window (s of stamps kept when nobody asks for a bag; default 1200).
+// ~window (s of stamps kept when nobody asks for a bag; default 1200), ~timed_topics (default:
+// /scan and /cmd_vel, those of them among ~topics): their arrival times are kept for
+// ~arrival_times (deep_local_nav/ArrivalTimes), which scripts/bench loop reads instead of
+// subscribing a probe of its own to the loop it measures.
+#include <deep_local_nav/ArrivalTimes.h>
 #include <deep_local_nav/RecordEpisode.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
@@ -25,6 +29,7 @@
 #include <optional>
 #include <memory>
 #include <mutex>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -68,6 +73,17 @@ class EpisodeRecorderNode {
       : buffer_(latchedTopics(pnh)), window_ns_(rec::secondsToNs(pnh.param("window", 1200.0))) {
     const auto topics = splitList(pnh.param<std::string>("topics", kDefaultTopics));
     if (topics.empty()) throw std::runtime_error("~topics is empty");
+    // ~timed_topics given: each must be recorded; by default, whichever of /scan and /cmd_vel are
+    std::string timed;
+    const bool timed_given = pnh.getParam("timed_topics", timed);
+    for (const auto& topic : splitList(timed_given ? timed : "/scan /cmd_vel")) {
+      if (std::find(topics.begin(), topics.end(), topic) == topics.end()) {
+        if (timed_given) throw std::runtime_error("~timed_topics: " + topic + " is not among ~topics");
+        continue;
+      }
+      timed_index_[topic] = static_cast<uint32_t>(timed_topics_.size());
+      timed_topics_.push_back(topic);
+    }
     for (const auto& topic : topics) {
       ros::SubscribeOptions ops;
       ops.template initByFullCallbackType<const ros::MessageEvent<topic_tools::ShapeShifter const>&>(
@@ -80,6 +96,7 @@ class EpisodeRecorderNode {
     service_nh_ = pnh;
     service_nh_.setCallbackQueue(&service_queue_);
     service_ = service_nh_.advertiseService("record_episode", &EpisodeRecorderNode::onRecord, this);
+    arrivals_service_ = service_nh_.advertiseService("arrival_times", &EpisodeRecorderNode::onArrivals, this);
     spinner_ = std::make_unique<ros::AsyncSpinner>(1, &service_queue_);
     spinner_->start();
     ROS_INFO("episode_recorder: %zu topics", topics.size());
@@ -92,6 +109,17 @@ class EpisodeRecorderNode {
   }
 
   void onMessage(const std::string& topic, const ros::MessageEvent<topic_tools::ShapeShifter const>& event) {
+    const auto timed = timed_index_.find(topic);
+    if (timed != timed_index_.end()) {
+      const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+      std::lock_guard<std::mutex> lock(arrivals_mutex_);
+      if (arrival_times_.size() >= kMaxArrivals) {   // nobody reads them: keep the newest half
+        arrival_times_.erase(arrival_times_.begin(), arrival_times_.begin() + kMaxArrivals / 2);
+        arrival_topics_.erase(arrival_topics_.begin(), arrival_topics_.begin() + kMaxArrivals / 2);
+      }
+      arrival_times_.push_back(now);
+      arrival_topics_.push_back(timed->second);
+    }
     const auto& msg = event.getConstMessage();
     std::optional<int64_t> stamp;
     if (rec::carriesStamp(msg->getDataType())) {
@@ -110,6 +138,18 @@ class EpisodeRecorderNode {
       }
     }
     if (topic == kStateTopic) arrived_.notify_all();
+  }
+
+  bool onArrivals(deep_local_nav::ArrivalTimes::Request& req, deep_local_nav::ArrivalTimes::Response& res) {
+    std::lock_guard<std::mutex> lock(arrivals_mutex_);
+    res.topics = timed_topics_;
+    res.topic_index = arrival_topics_;
+    res.times = arrival_times_;
+    if (req.clear) {
+      arrival_topics_.clear();
+      arrival_times_.clear();
+    }
+    return true;
   }
 
   bool onRecord(deep_local_nav::RecordEpisode::Request& req, deep_local_nav::RecordEpisode::Response& res) {
@@ -177,6 +217,12 @@ class EpisodeRecorderNode {
     return true;
   }
 
+  static constexpr size_t kMaxArrivals = 200000;
+  std::vector<std::string> timed_topics_;
+  std::map<std::string, uint32_t> timed_index_;
+  std::mutex arrivals_mutex_;
+  std::vector<uint32_t> arrival_topics_;
+  std::vector<double> arrival_times_;
   std::mutex mutex_;
   std::condition_variable arrived_;
   rec::EpisodeBuffer<Recorded> buffer_;
@@ -186,7 +232,7 @@ class EpisodeRecorderNode {
   std::vector<ros::Subscriber> subs_;
   ros::NodeHandle service_nh_;
   ros::CallbackQueue service_queue_;
-  ros::ServiceServer service_;
+  ros::ServiceServer service_, arrivals_service_;
   std::unique_ptr<ros::AsyncSpinner> spinner_;
 };
 

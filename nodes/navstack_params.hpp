@@ -39,6 +39,8 @@ inline void readDwa(ros::NodeHandle& nh, navstack::DwaConfig* c) {
   nh.param("max_v", c->max_v, c->max_v);
   nh.param("max_w", c->max_w, c->max_w);
   nh.param("person_reject_time", c->person_reject_time, c->person_reject_time);
+  nh.param("person_radius", c->person_radius, c->person_radius);
+  nh.param("person_margin", c->person_margin, c->person_margin);
   nh.param("progress_timeout", c->progress_timeout, c->progress_timeout);
   c->validate();
 }

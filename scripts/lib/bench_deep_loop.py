@@ -2,14 +2,19 @@
 
 Runs episodes of a scenario (default: the first E6 test scenario) through the whole stack in
 lockstep (sim, map server, global planner, recorder, deep_nav_node with the shipped policy),
-as scripts/navigate does, and measures from raw subscribers in the worker's process:
+as scripts/navigate does, and measures at the episode recorder (a subscriber of every topic
+anyway, in C++; until session 8 the bench added rospy subscribers of its own):
 - scan_to_cmd_ms: per tick, wall time from the scan's arrival to the arrival of the
   cmd_vel that answers it (lockstep: the first command after the scan), i.e. the deep
   node's reaction time including message transport;
-- deep_loop_rtf: simulated seconds per wall second of each whole episode;
+- deep_loop_rtf: simulated seconds per wall second of the lockstep loop, from the first
+  scan's arrival to the last command's (median over episodes);
+- deep_episode_rtf: the same over the whole episode as the worker runs it, with the goal
+  hand-shake before the loop and the bag written and scored by the referee after it (what
+  sessions 5-8 printed as deep_loop_rtf);
 - CPU per tick of each process of the stack (user + system time from /proc, all threads,
   over the episode, divided by its ticks; "bench" is this process: worker and probe).
-Prints scan_to_cmd_p50_ms, scan_to_cmd_p99_ms and deep_loop_rtf (median over episodes).
+Prints scan_to_cmd_p50_ms, scan_to_cmd_p99_ms, deep_loop_rtf and deep_episode_rtf.
 
 --vs TREE compares this checkout with another one (e.g. `git worktree add /tmp/old REV`):
 one worker per checkout, each on its own master with that checkout's Python side (worker,
@@ -55,64 +60,75 @@ def stack_pids(worker):
 
 
 class LoopProbe:
-    """Arrival times of /scan and /cmd_vel at raw subscribers (no decoding), and every
-    CPU_EVERY scans the CPU times of the stack's processes (so that CPU per tick covers the
-    lockstep loop only, not the goal, the bag and its scoring around it)."""
+    """scan and cmd_vel arrivals as the stack's own episode recorder saw them (its
+    ~arrival_times service: the bench adds no subscriber to the loop it measures), and the CPU
+    times of the stack's processes, sampled every SAMPLE_S by a thread of this process (so
+    that CPU per tick covers the lockstep loop alone, not the goal, the bag and its scoring
+    around it)."""
 
-    CPU_EVERY = 50
+    SAMPLE_S = 0.1
 
-    def __init__(self):
+    def __init__(self, recorder="/recorder"):
         import rospy
+        from deep_local_nav.srv import ArrivalTimes
+        try:
+            rospy.wait_for_service(recorder + "/arrival_times", timeout=30.0)
+        except rospy.ROSException:
+            raise StackError(f"{recorder}/arrival_times did not appear: an episode_recorder_node older than "
+                             "this bench?") from None
+        self.arrival_times = rospy.ServiceProxy(recorder + "/arrival_times", ArrivalTimes, persistent=True)
         self.lock = threading.Lock()
-        self.arrivals = {"scan": [], "cmd": []}
         self.pids = {}
-        self.cpu_marks = []   # (scans so far, {process: CPU s})
-        hints = dict(queue_size=100, tcp_nodelay=True)
-        rospy.Subscriber("/scan", rospy.AnyMsg, self._on_scan, **hints)
-        rospy.Subscriber("/cmd_vel", rospy.AnyMsg, self._on_cmd, **hints)
+        self.samples = []   # (monotonic s, {process: CPU s})
+        threading.Thread(target=self._sample, daemon=True).start()
 
-    def _on_scan(self, _raw):
-        with self.lock:
-            self.arrivals["scan"].append(time.perf_counter())
-            n = len(self.arrivals["scan"])
-            if n % self.CPU_EVERY == 1:
-                self.cpu_marks.append((n, {name: cpu_seconds(pid) for name, pid in self.pids.items()}))
+    def _sample(self):
+        while True:
+            time.sleep(self.SAMPLE_S)
+            with self.lock:
+                if self.pids:
+                    self.samples.append((time.monotonic(), {n: cpu_seconds(p) for n, p in self.pids.items()}))
 
-    def _on_cmd(self, _raw):
-        with self.lock:
-            self.arrivals["cmd"].append(time.perf_counter())
-
-    def _cpu_per_tick(self):
-        """{process: ms of CPU per tick} between the first and the last CPU mark."""
-        if len(self.cpu_marks) < 2:
+    def _cpu_per_tick(self, scans, t_start, t_end):
+        """{process: ms of CPU per tick} between the first and the last sample inside [t_start, t_end]."""
+        inside = [(t, c) for t, c in self.samples if t_start <= t <= t_end]
+        if len(inside) < 2:
             return {}
-        (n0, c0), (n1, c1) = self.cpu_marks[0], self.cpu_marks[-1]
-        return {name: (c1[name] - c0[name]) * 1e3 / (n1 - n0) for name in c0
+        (t0, c0), (t1, c1) = inside[0], inside[-1]
+        ticks = int(np.count_nonzero((scans >= t0) & (scans < t1)))
+        return {name: (c1[name] - c0[name]) * 1e3 / max(1, ticks) for name in c0
                 if c0[name] is not None and c1.get(name) is not None}
 
     def episode(self, worker, scenario, method, bag, name):
-        """Runs one episode; (rtf, scan_to_cmd latencies in ms, result); result["cpu_ms_per_tick"]
-        is {process: ms}."""
+        """Runs one episode; (scan_to_cmd latencies in ms, result), the result with loop_rtf,
+        episode_rtf, loop_wall_s, episode_wall_s and cpu_ms_per_tick ({process: ms})."""
+        self.arrival_times(True)   # forget what came before
         with self.lock:
-            self.arrivals["scan"].clear()
-            self.arrivals["cmd"].clear()
             self.pids = stack_pids(worker)
-            self.cpu_marks = []
+            self.samples = []
         t0 = time.perf_counter()
         res = worker.run({"name": name, "scenario": scenario, "method": method, "bag": bag}, episode_timeout=600)
         wall = time.perf_counter() - t0
         if not res.get("ok"):
             raise StackError(res.get("error", "episode failed"))
+        got = self.arrival_times(True)
+        which, times = np.array(got.topic_index, dtype=np.int64), np.array(got.times)
+        index = {topic: i for i, topic in enumerate(got.topics)}
+        if "/scan" not in index or "/cmd_vel" not in index:
+            raise StackError(f"the recorder times {got.topics}, not /scan and /cmd_vel")
+        scans, cmds = times[which == index["/scan"]], times[which == index["/cmd_vel"]]
+        if not (len(scans) and len(cmds)):
+            raise StackError("no scan or no cmd_vel reached the recorder")
         with self.lock:
-            scans, cmds = np.array(self.arrivals["scan"]), np.array(self.arrivals["cmd"])
-            res["cpu_ms_per_tick"] = self._cpu_per_tick()
+            res["cpu_ms_per_tick"] = self._cpu_per_tick(scans, scans[0], cmds[-1])
+            self.pids = {}
         idx = np.searchsorted(cmds, scans)  # first command after each scan
         ok = idx < len(cmds)
         # the lockstep loop alone: first scan to the last command (without the goal, the bag
         # and its scoring before and after)
-        res["loop_wall_s"] = float(cmds[-1] - scans[0]) if len(scans) and len(cmds) else float("nan")
-        res["episode_wall_s"] = wall
-        return res["duration_s"] / wall, ((cmds[idx[ok]] - scans[ok]) * 1e3), res
+        res["loop_wall_s"], res["episode_wall_s"] = float(cmds[-1] - scans[0]), wall
+        res["loop_rtf"], res["episode_rtf"] = res["duration_s"] / res["loop_wall_s"], res["duration_s"] / wall
+        return (cmds[idx[ok]] - scans[ok]) * 1e3, res
 
 
 def cpu_summary(per_episode):
@@ -153,10 +169,11 @@ def side(args):
         probe = LoopProbe()
         print(json.dumps({"ready": True}), flush=True)
         for i, _ in enumerate(sys.stdin):
-            rtf, lat, res = probe.episode(worker, args.scenario, args.method,
-                                          os.path.join(args.out, f"{args.side_name}.bag"), f"{args.side_name}{i}")
-            print(json.dumps({"rtf": rtf, "lat": lat.tolist(), "missed": int(res.get("missed_deadlines", 0)),
-                              "cpu": res["cpu_ms_per_tick"]}), flush=True)
+            lat, res = probe.episode(worker, args.scenario, args.method,
+                                     os.path.join(args.out, f"{args.side_name}.bag"), f"{args.side_name}{i}")
+            print(json.dumps({"rtf": res["loop_rtf"], "episode_rtf": res["episode_rtf"], "lat": lat.tolist(),
+                              "missed": int(res.get("missed_deadlines", 0)), "cpu": res["cpu_ms_per_tick"]}),
+                  flush=True)
     finally:
         worker.close()
     return 0
@@ -208,6 +225,7 @@ def compare(args):
         print(f"{prefix}scan_to_cmd_p50_ms: {np.percentile(lat, 50):.2f}")
         print(f"{prefix}scan_to_cmd_p99_ms: {np.percentile(lat, 99):.2f}")
         print(f"{prefix}deep_loop_rtf: {float(np.median([r['rtf'] for r in res[s]])):.1f}")
+        print(f"{prefix}deep_episode_rtf: {float(np.median([r['episode_rtf'] for r in res[s]])):.1f}")
         print(f"-- {prefix or 'this '}CPU per tick (median over episodes): {cpu_summary([r.get('cpu', {}) for r in res[s]])}")
     ratios = [a["rtf"] / b["rtf"] for a, b in zip(res["A"], res["B"])]
     print(f"rtf_ratio_median: {float(np.median(ratios)):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f})")
@@ -237,17 +255,18 @@ def main(argv=None):
     try:
         worker = make_worker(args, os.path.join(args.out, "logs"))
         probe = LoopProbe()
-        latencies, rtfs, missed, cpus = [], [], 0, []
+        latencies, rtfs, episode_rtfs, missed, cpus = [], [], [], 0, []
         for i in range(args.episodes):
-            rtf, lat, res = probe.episode(worker, args.scenario, args.method, os.path.join(args.out, f"bench{i}.bag"),
-                                          f"bench{i}")
-            rtfs.append(rtf)
+            lat, res = probe.episode(worker, args.scenario, args.method, os.path.join(args.out, f"bench{i}.bag"),
+                                     f"bench{i}")
+            rtfs.append(res["loop_rtf"])
+            episode_rtfs.append(res["episode_rtf"])
             latencies.extend(lat.tolist())
             missed += int(res.get("missed_deadlines", 0))
             cpus.append(res["cpu_ms_per_tick"])
-            print(f"-- episode {i}: {res['outcome']}, {res['duration_s']:.1f} s simulated (rtf {rtf:.1f}; "
-                  f"loop alone {res['duration_s'] / res['loop_wall_s']:.1f}, {res['loop_wall_s']:.2f} of "
-                  f"{res['episode_wall_s']:.2f} s wall), "
+            print(f"-- episode {i}: {res['outcome']}, {res['duration_s']:.1f} s simulated; loop {res['loop_wall_s']:.2f} s "
+                  f"wall (rtf {res['loop_rtf']:.1f}), whole episode {res['episode_wall_s']:.2f} s "
+                  f"(rtf {res['episode_rtf']:.1f}); "
                   f"missed deadlines {res.get('missed_deadlines', 0)}; CPU per tick: {cpu_summary([cpus[-1]])}",
                   flush=True)
     except StackError as e:
@@ -263,6 +282,7 @@ def main(argv=None):
     print(f"scan_to_cmd_p50_ms: {np.percentile(lat, 50):.2f}")
     print(f"scan_to_cmd_p99_ms: {np.percentile(lat, 99):.2f}")
     print(f"deep_loop_rtf: {float(np.median(rtfs)):.1f}")
+    print(f"deep_episode_rtf: {float(np.median(episode_rtfs)):.1f}")
     return 0
 
 

@@ -20,7 +20,7 @@ CLIENT = textwrap.dedent("""
     import json, sys, time
     import rospy
     from deep_local_nav.msg import SimState
-    from deep_local_nav.srv import RecordEpisode
+    from deep_local_nav.srv import ArrivalTimes, RecordEpisode
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import OccupancyGrid
     rospy.init_node("recorder_client")
@@ -29,6 +29,7 @@ CLIENT = textwrap.dedent("""
     map_pub = rospy.Publisher("/map", OccupancyGrid, queue_size=1, latch=True)
     rospy.wait_for_service("/recorder/record_episode", timeout=20)
     record = rospy.ServiceProxy("/recorder/record_episode", RecordEpisode)
+    arrivals = rospy.ServiceProxy("/recorder/arrival_times", ArrivalTimes)
     deadline = time.time() + 20
     while (state_pub.get_num_connections() < 1 or cmd_pub.get_num_connections() < 1
            or map_pub.get_num_connections() < 1):
@@ -49,6 +50,10 @@ CLIENT = textwrap.dedent("""
         time.sleep(0.05)
     bag = sys.argv[1]
     out = {}
+    a = arrivals(False)
+    out["arrivals"] = [list(a.topics), list(a.topic_index), list(a.times), time.monotonic()]
+    arrivals(True)
+    out["arrivals_cleared"] = len(arrivals(False).times)
     r = record(rospy.Time(2), rospy.Time(4), 3, 5.0, 0.02, 0.05, bag, "lz4")
     out["ok"] = [r.ok, r.message, r.messages]
     r = record(rospy.Time(2), rospy.Time(4), 9, 0.3, 0.0, 0.0, bag + "_never", "lz4")
@@ -92,3 +97,25 @@ def test_recorder_writes_the_episode_and_refuses_bad_requests(tmp_path):
     assert not os.path.exists(bag + "_never")
     assert out["compression"][0] is False and "zip" in out["compression"][1]
     assert out["order"][0] is False and "end >= start" in out["order"][1]
+    # arrival times: by default those of /cmd_vel (the only one of /scan and /cmd_vel recorded
+    # here), one per command, 0.1 s apart on the monotonic clock the bench reads, then cleared
+    topics, which, times, client_now = out["arrivals"]
+    assert topics == ["/cmd_vel"] and which == [0] * 5
+    gaps = [b - a for a, b in zip(times, times[1:])]
+    assert all(0.08 < g < 0.5 for g in gaps), gaps
+    assert 0.0 < client_now - times[-1] < 5.0
+    assert out["arrivals_cleared"] == 0
+
+
+def test_recorder_refuses_timed_topics_it_does_not_record(tmp_path):
+    sys.path.insert(0, LIB)
+    from roslaunchless import Stack
+    stack = Stack(str(tmp_path / "logs"))
+    try:
+        stack.start_master(use_sim_time=False)
+        proc = stack.node("recorder", "episode_recorder_node", {"topics": "/cmd_vel", "timed_topics": "/scan"})
+        assert proc.wait(timeout=20) != 0
+    finally:
+        stack.close()
+    with open(tmp_path / "logs" / "recorder.log") as f:
+        assert "~timed_topics: /scan is not among ~topics" in f.read()
