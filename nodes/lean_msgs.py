@@ -60,6 +60,20 @@ def _header(buf, off=0):
     return h, off
 
 
+def _header_and_count(buf):
+    """The message's header and the length of the array that follows it; (header, n, offset)."""
+    header, off = _header(buf)
+    (n,) = _U32.unpack_from(buf, off)
+    return header, n, off + 4
+
+
+class _Lean:
+    __slots__ = ()
+
+    def __init__(self):   # rospy constructs an empty instance, then calls deserialize
+        pass
+
+
 def _decoding(fn):
     """genpy's contract: any failure to decode is a genpy.DeserializationError."""
     def deserialize(self, buf):
@@ -72,18 +86,13 @@ def _decoding(fn):
     return deserialize
 
 
-class LeanPath(Path):
+class LeanPath(_Lean, Path):
     __slots__ = ("xy",)
-
-    def __init__(self):   # rospy constructs an empty instance, then calls deserialize
-        pass
 
     @_decoding
     def deserialize(self, buf):
         """header and xy ([N, 2] float64) of a nav_msgs/Path."""
-        self.header, off = _header(buf)
-        (n,) = _U32.unpack_from(buf, off)
-        off += 4
+        self.header, n, off = _header_and_count(buf)
         xy = []
         for _ in range(n):
             off = _skip_header(buf, off)   # each PoseStamped's own header
@@ -94,11 +103,8 @@ class LeanPath(Path):
         self.xy = np.array(xy, dtype=np.float64).reshape(n, 2)
 
 
-class LeanOdometry(Odometry):
+class LeanOdometry(_Lean, Odometry):
     __slots__ = ("x", "y", "qx", "qy", "qz", "qw", "v", "w")
-
-    def __init__(self):
-        pass
 
     @_decoding
     def deserialize(self, buf):
@@ -112,18 +118,13 @@ class LeanOdometry(Odometry):
             raise struct.error(f"{len(buf)} bytes, expected {off + _TWIST_VW.size + _COVARIANCE}")
 
 
-class LeanTrackedPersons(TrackedPersons):
+class LeanTrackedPersons(_Lean, TrackedPersons):
     __slots__ = ("ids", "xy", "vxy")
-
-    def __init__(self):
-        pass
 
     @_decoding
     def deserialize(self, buf):
         """header, ids, xy [N, 2] and vxy [N, 2] of a deep_local_nav/TrackedPersons."""
-        self.header, off = _header(buf)
-        (n,) = _U32.unpack_from(buf, off)
-        off += 4
+        self.header, n, off = _header_and_count(buf)
         if off + n * _PERSON.itemsize != len(buf):
             raise struct.error(f"{n} persons need {off + n * _PERSON.itemsize} bytes, the message has {len(buf)}")
         persons = np.frombuffer(buf, dtype=_PERSON, count=n, offset=off)
