@@ -41,6 +41,7 @@ inline void readDwa(ros::NodeHandle& nh, navstack::DwaConfig* c) {
   nh.param("person_reject_time", c->person_reject_time, c->person_reject_time);
   nh.param("person_radius", c->person_radius, c->person_radius);
   nh.param("person_margin", c->person_margin, c->person_margin);
+  nh.param("predict_people", c->predict_people, c->predict_people);
   nh.param("progress_timeout", c->progress_timeout, c->progress_timeout);
   c->validate();
 }
