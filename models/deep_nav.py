@@ -65,7 +65,7 @@ class DeepNavigator:
     """One policy (proposed, gc or tc) and the state it needs: the people history."""
 
     def __init__(self, method: str, model_dir: Optional[str] = None, safety: SafetyConfig = None,
-                 threads: int = 1, policy_threads: int = 1):
+                 threads: int = 1):
         import torch
         if method not in P.METHODS:
             raise P.ModelError(f"unknown method {method!r} (expected one of {', '.join(P.METHODS)})")
@@ -74,9 +74,6 @@ class DeepNavigator:
         self.spec = F.FeatureSpec()
         self.safety = safety or SafetyConfig()
         torch.set_num_threads(max(1, threads))
-        if policy_threads != 1:
-            from models import deploy
-            deploy.set_policy_threads(policy_threads)
         self._torch = torch
         self.module, self.card = P.load_policy(self.model_dir, self.spec, method=method, frozen=True)
         self.people = F.PeopleHistory(self.spec)

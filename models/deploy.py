@@ -85,15 +85,7 @@ def load_ops(path: Optional[str] = None) -> str:
 
 
 OPS = ("linear_f16", "linear_q8", "conv1d_k3", "winograd_f43_weights", "conv1d_k3_f43", "stem_conv_maxpool",
-       "avg_pool3_flatten", "proposed_forward", "concat_controller_forward", "set_policy_threads")
-
-
-def set_policy_threads(threads: int) -> int:
-    """1 or 2 threads for the fused policies of this process (a helper thread takes a share
-    of the large layers, bit-identical outputs); returns the previous setting. A setting of
-    the process, like torch.set_num_threads."""
-    load_ops()
-    return int(torch.ops.dln.set_policy_threads(int(threads)))
+       "avg_pool3_flatten", "proposed_forward", "concat_controller_forward")
 
 
 def _ops_loaded() -> bool:

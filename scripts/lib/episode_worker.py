@@ -157,15 +157,13 @@ class Worker:
         if controller == "navstack":
             self.stack.node("navstack", "navstack_node", {"mode": "expert"}, cpus=controller_cpus)
         elif controller in DEEP_METHODS:
-            params = {"method": controller, "lockstep": "true" if lockstep else "false",
-                      # pinned to a core of its own: a helper thread on the other cores takes a share of the policy
-                      "policy_threads": 2 if controller_cpus else 1}
+            params = {"method": controller, "lockstep": "true" if lockstep else "false"}
             if model_dir:
                 params["model_dir"] = model_dir
             self.stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params, cpus=controller_cpus)
         else:
             raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
-        self.stack.node(RECORDER.lstrip("/"), "episode_recorder_node", nice=10 if controller_cpus else 0)
+        self.stack.node(RECORDER.lstrip("/"), "episode_recorder_node")
         self.runner = EpisodeRunner(controller, alive=self.stack.check_alive)
 
     def pids(self):

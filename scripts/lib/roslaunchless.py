@@ -65,18 +65,12 @@ class Stack:
         self.close()
         sys.exit(128 + signum)
 
-    def start(self, name, argv, cpus=None, nice=0):
-        """cpus: a set of CPU numbers the process (and every thread it starts) is pinned to;
-        nice: added to its nice value (> 0: it yields the CPU to the loop's other processes)."""
+    def start(self, name, argv, cpus=None):
+        """cpus: a set of CPU numbers the process (and every thread it starts) is pinned to."""
         log = open(os.path.join(self.log_dir, f"{name}.log"), "w")
-
-        def placement():
-            if cpus:
-                os.sched_setaffinity(0, cpus)
-            if nice:
-                os.nice(nice)
+        pin = (lambda: os.sched_setaffinity(0, cpus)) if cpus else None
         proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                start_new_session=True, preexec_fn=placement if cpus or nice else None)
+                                start_new_session=True, preexec_fn=pin)
         self.procs.append((name, proc, log))
         return proc
 
@@ -100,13 +94,13 @@ class Stack:
         if code != 1:
             raise StackError(f"setParam {name}: {msg}")
 
-    def node(self, name, executable, params=None, remaps=None, cpus=None, nice=0):
+    def node(self, name, executable, params=None, remaps=None, cpus=None):
         argv = [executable if os.path.isabs(executable) else os.path.join(BIN, executable), f"__name:={name}"]
         for key, value in (params or {}).items():
             argv.append(f"_{key}:={value}")
         for src, dst in (remaps or {}).items():
             argv.append(f"{src}:={dst}")
-        return self.start(name, argv, cpus=cpus, nice=nice)
+        return self.start(name, argv, cpus=cpus)
 
     def check_alive(self):
         for name, proc, _ in self.procs:

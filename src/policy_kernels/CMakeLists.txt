@@ -1,8 +1,6 @@
 # ROS- and torch-free inference kernels for the exported policies (batch 1, one thread),
 # and the TorchScript operator library over them (torch.ops.dln.*, models/deploy.py).
-add_library(policy_kernels STATIC kernels.cpp networks.cpp helper_thread.cpp)
-find_package(Threads REQUIRED)
-target_link_libraries(policy_kernels PUBLIC Threads::Threads)
+add_library(policy_kernels STATIC kernels.cpp networks.cpp)
 target_include_directories(policy_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(policy_kernels PRIVATE ${DLN_WARNINGS})
 set_target_properties(policy_kernels PROPERTIES POSITION_INDEPENDENT_CODE ON)

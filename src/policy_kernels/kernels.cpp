@@ -1,7 +1,5 @@
 #include "dln/policy_kernels/kernels.hpp"
 
-#include "dln/policy_kernels/helper_thread.hpp"
-
 #include <immintrin.h>
 
 #include <algorithm>
@@ -21,21 +19,6 @@ void require(bool ok, const char* what) {
 }
 
 bool use_simd(Path path) { return path == Path::kAuto && simd_available(); }
-
-// How many chunks a layer of `bytes` of weights and `out` outputs is split into for a
-// HelperThread: none below 64 KB (a hand-over costs a few microseconds, such a layer about
-// as much), then one per 64 KB, 2 to 8, and at least 16 outputs each.
-int helper_chunks(size_t bytes, int out) {
-  if (bytes < (64u << 10)) return 1;
-  const int by_size = static_cast<int>(std::min<size_t>(8, std::max<size_t>(2, bytes >> 16)));
-  return std::max(1, std::min(by_size, out / 16));
-}
-
-// The first output of chunk c of `chunks` over [0, total), in steps of `step`.
-int chunk_begin(int c, int chunks, int total, int step = 1) {
-  const int steps = total / step;
-  return c >= chunks ? total : static_cast<int>(static_cast<int64_t>(steps) * c / chunks) * step;
-}
 
 // ---- scalar reference paths -----------------------------------------------------------
 
@@ -238,14 +221,13 @@ DLN_SIMD inline void dot_rows(const float* x, int in, const uint16_t* w, float* 
   }
 }
 
-// Outputs [o0, o1) of every row (a chunk of HelperThread::run, or all of them).
 DLN_SIMD void linear_f16_simd(const float* x, int rows, int in, const uint16_t* weight, const float* bias, int out,
-                              bool relu, float* y, int o0, int o1) {
+                              bool relu, float* y) {
   float sums[4];
   for (int n = 0; n < rows;) {
     const int block = rows - n >= 4 ? 4 : rows - n >= 2 ? 2 : 1;
     const float* xn = x + static_cast<size_t>(n) * in;
-    for (int o = o0; o < o1; ++o) {
+    for (int o = 0; o < out; ++o) {
       const uint16_t* w = weight + static_cast<size_t>(o) * in;
       if (block == 4) dot_rows<4>(xn, in, w, sums);
       else if (block == 2) dot_rows<2>(xn, in, w, sums);
@@ -307,31 +289,10 @@ DLN_SIMD inline __m256 q8_group(const int8_t* w, const int16_t* xq, float scale,
   return _mm256_fmadd_ps(_mm256_set1_ps(scale), _mm256_cvtepi32_ps(_mm256_add_epi32(a, b)), acc);
 }
 
-// Outputs [o0, o1) of one input row already rounded to xq with scale sx.
-DLN_SIMD void linear_q8_row_simd(const int16_t* xq, float sx, int padded, const int8_t* weight, const float* scales,
-                                 const float* bias, int out, bool relu, float* yn, int o0, int o1) {
-  const int groups = padded / kQ8Group;
-  const int8_t* w_end = weight + static_cast<size_t>(out) * padded;
-  for (int o = o0; o < o1; ++o) {
-    const int8_t* w = weight + static_cast<size_t>(o) * padded;
-    const float* s = scales + static_cast<size_t>(o) * groups;
-    __m256 acc0 = _mm256_setzero_ps(), acc1 = acc0;   // two chains: the FMA latency overlaps
-    int g = 0;
-    for (; g + 2 <= groups; g += 2) {
-      // 512 bytes ahead, like dot_row: the weights stream from memory
-      if (w + g * kQ8Group + 512 < w_end) _mm_prefetch(reinterpret_cast<const char*>(w + g * kQ8Group + 512), _MM_HINT_T0);
-      acc0 = q8_group(w + g * kQ8Group, xq + g * kQ8Group, s[g], acc0);
-      acc1 = q8_group(w + (g + 1) * kQ8Group, xq + (g + 1) * kQ8Group, s[g + 1], acc1);
-    }
-    if (g < groups) acc0 = q8_group(w + g * kQ8Group, xq + g * kQ8Group, s[g], acc0);
-    const float v = (bias ? bias[o] : 0.0f) + sx * hsum(_mm256_add_ps(acc0, acc1));
-    yn[o] = relu ? std::max(v, 0.0f) : v;
-  }
-}
-
 DLN_SIMD void linear_q8_simd(const float* x, int rows, int in, const int8_t* weight, const float* scales,
-                             const float* bias, int out, bool relu, float* y, HelperThread* helper) {
-  const int padded = q8_padded_in(in);
+                             const float* bias, int out, bool relu, float* y) {
+  const int padded = q8_padded_in(in), groups = padded / kQ8Group;
+  const int8_t* w_end = weight + static_cast<size_t>(out) * padded;
   std::vector<int16_t> xq(padded);
   for (int n = 0; n < rows; ++n) {
     float* yn = y + static_cast<size_t>(n) * out;
@@ -340,14 +301,20 @@ DLN_SIMD void linear_q8_simd(const float* x, int rows, int in, const int8_t* wei
       fill_nan_row(out, yn);
       continue;
     }
-    const int chunks = helper ? helper_chunks(static_cast<size_t>(out) * padded, out) : 1;
-    if (chunks > 1) {
-      helper->run(chunks, [&](int c) {
-        linear_q8_row_simd(xq.data(), sx, padded, weight, scales, bias, out, relu, yn, chunk_begin(c, chunks, out),
-                           chunk_begin(c + 1, chunks, out));
-      });
-    } else {
-      linear_q8_row_simd(xq.data(), sx, padded, weight, scales, bias, out, relu, yn, 0, out);
+    for (int o = 0; o < out; ++o) {
+      const int8_t* w = weight + static_cast<size_t>(o) * padded;
+      const float* s = scales + static_cast<size_t>(o) * groups;
+      __m256 acc0 = _mm256_setzero_ps(), acc1 = acc0;   // two chains: the FMA latency overlaps
+      int g = 0;
+      for (; g + 2 <= groups; g += 2) {
+        // 512 bytes ahead, like dot_row: the weights stream from memory
+        if (w + g * kQ8Group + 512 < w_end) _mm_prefetch(reinterpret_cast<const char*>(w + g * kQ8Group + 512), _MM_HINT_T0);
+        acc0 = q8_group(w + g * kQ8Group, xq.data() + g * kQ8Group, s[g], acc0);
+        acc1 = q8_group(w + (g + 1) * kQ8Group, xq.data() + (g + 1) * kQ8Group, s[g + 1], acc1);
+      }
+      if (g < groups) acc0 = q8_group(w + g * kQ8Group, xq.data() + g * kQ8Group, s[g], acc0);
+      const float v = (bias ? bias[o] : 0.0f) + sx * hsum(_mm256_add_ps(acc0, acc1));
+      yn[o] = relu ? std::max(v, 0.0f) : v;
     }
   }
 }
@@ -424,84 +391,8 @@ DLN_SIMD void conv1d_k3_simd(const float* x, int c_in, int length, const float* 
 // (phase r holds positions 4m + r - 1), so that a tile's 6 inputs are plain loads; the six
 // products U_k V_k are six small matrix products, tiled like conv_tile (4 outputs x 32
 // tiles, 16 accumulators); the outputs are transposed back from tile-major order.
-// conv1d_k3_f43's M [6][c_out][tv] = U_k [c_out, c_in] x V_k [c_in, tv] and its output transform
-// (bias, residual, ReLU), for output channels [o0, o1), multiples of 4: one chunk of
-// HelperThread::run, or all of them.
-DLN_SIMD void conv_f43_outputs_simd(const float* u, const float* v, float* m, int c_in, int c_out, int tv, int length,
-                                    const float* bias, const float* residual, bool relu, float* y, int o0, int o1) {
-  const __m256 two = _mm256_set1_ps(2.0f), four = _mm256_set1_ps(4.0f);
-  for (int k = 0; k < 6; ++k) {
-    const float* uk = u + static_cast<size_t>(k) * c_out * c_in;
-    const float* vk = v + static_cast<size_t>(k) * c_in * tv;
-    float* mk = m + static_cast<size_t>(k) * c_out * tv;
-    for (int o = o0; o < o1; o += 4) {
-      for (int t = 0; t < tv; t += 32) {
-        __m256 acc[4][4];
-        for (int j = 0; j < 4; ++j)
-          for (int q = 0; q < 4; ++q) acc[j][q] = _mm256_setzero_ps();
-        for (int c = 0; c < c_in; ++c) {
-          const float* vr = vk + static_cast<size_t>(c) * tv + t;
-          const __m256 v0 = _mm256_loadu_ps(vr), v1 = _mm256_loadu_ps(vr + 8);
-          const __m256 v2 = _mm256_loadu_ps(vr + 16), v3 = _mm256_loadu_ps(vr + 24);
-          for (int j = 0; j < 4; ++j) {
-            const __m256 w = _mm256_broadcast_ss(uk + static_cast<size_t>(o + j) * c_in + c);
-            acc[j][0] = _mm256_fmadd_ps(w, v0, acc[j][0]);
-            acc[j][1] = _mm256_fmadd_ps(w, v1, acc[j][1]);
-            acc[j][2] = _mm256_fmadd_ps(w, v2, acc[j][2]);
-            acc[j][3] = _mm256_fmadd_ps(w, v3, acc[j][3]);
-          }
-        }
-        for (int j = 0; j < 4; ++j)
-          for (int q = 0; q < 4; ++q) _mm256_storeu_ps(mk + static_cast<size_t>(o + j) * tv + t + 8 * q, acc[j][q]);
-      }
-    }
-  }
-  // Y = A^T M, 8 tiles at a time, transposed to positions; then bias, residual, ReLU
-  std::unique_ptr<float[]> row(new float[static_cast<size_t>(4) * tv]);
-  const __m256 eight = _mm256_set1_ps(8.0f), zero = _mm256_setzero_ps();
-  const size_t kstride = static_cast<size_t>(c_out) * tv;
-  for (int o = o0; o < o1; ++o) {
-    const float* mo = m + static_cast<size_t>(o) * tv;
-    for (int t = 0; t < tv; t += 8) {
-      const __m256 m0 = _mm256_loadu_ps(mo + t), m1 = _mm256_loadu_ps(mo + kstride + t);
-      const __m256 m2 = _mm256_loadu_ps(mo + 2 * kstride + t), m3 = _mm256_loadu_ps(mo + 3 * kstride + t);
-      const __m256 m4 = _mm256_loadu_ps(mo + 4 * kstride + t), m5 = _mm256_loadu_ps(mo + 5 * kstride + t);
-      const __m256 s12 = _mm256_add_ps(m1, m2), d12 = _mm256_sub_ps(m1, m2);
-      const __m256 s34 = _mm256_add_ps(m3, m4), d34 = _mm256_sub_ps(m3, m4);
-      const __m256 y0 = _mm256_add_ps(_mm256_add_ps(m0, s12), s34);
-      const __m256 y1 = _mm256_fmadd_ps(two, d34, d12);
-      const __m256 y2 = _mm256_fmadd_ps(four, s34, s12);
-      const __m256 y3 = _mm256_add_ps(_mm256_fmadd_ps(eight, d34, d12), m5);
-      // 4 x 8 -> 8 x 4: in-lane 4 x 4 transposes, then the lanes' halves in tile order
-      const __m256 a = _mm256_unpacklo_ps(y0, y1), b = _mm256_unpackhi_ps(y0, y1);
-      const __m256 c = _mm256_unpacklo_ps(y2, y3), d = _mm256_unpackhi_ps(y2, y3);
-      const __m256 t0 = _mm256_shuffle_ps(a, c, 0x44), t1 = _mm256_shuffle_ps(a, c, 0xEE);
-      const __m256 t2 = _mm256_shuffle_ps(b, d, 0x44), t3 = _mm256_shuffle_ps(b, d, 0xEE);
-      float* r = row.get() + 4 * t;
-      _mm256_storeu_ps(r, _mm256_permute2f128_ps(t0, t1, 0x20));
-      _mm256_storeu_ps(r + 8, _mm256_permute2f128_ps(t2, t3, 0x20));
-      _mm256_storeu_ps(r + 16, _mm256_permute2f128_ps(t0, t1, 0x31));
-      _mm256_storeu_ps(r + 24, _mm256_permute2f128_ps(t2, t3, 0x31));
-    }
-    const __m256 bv = _mm256_set1_ps(bias[o]);
-    float* yo = y + static_cast<size_t>(o) * length;
-    const float* ro = residual ? residual + static_cast<size_t>(o) * length : nullptr;
-    int s = 0;
-    for (; s + 8 <= length; s += 8) {
-      __m256 val = _mm256_add_ps(_mm256_loadu_ps(row.get() + s), bv);
-      if (ro) val = _mm256_add_ps(val, _mm256_loadu_ps(ro + s));
-      if (relu) val = _mm256_max_ps(val, zero);
-      _mm256_storeu_ps(yo + s, val);
-    }
-    for (; s < length; ++s) {
-      const float val = row[s] + bias[o] + (ro ? ro[s] : 0.0f);
-      yo[s] = relu ? std::max(val, 0.0f) : val;
-    }
-  }
-}
-
 DLN_SIMD void conv1d_k3_f43_simd(const float* x, int c_in, int length, const float* u, const float* bias, int c_out,
-                                 const float* residual, bool relu, float* y, HelperThread* helper) {
+                                 const float* residual, bool relu, float* y) {
   const int tiles = f43_tiles(length);
   const int tv = (tiles + 31) / 32 * 32;             // tiles, padded to the 32 of a tile block
   const int phase_len = tv + 8;                      // phase r at tile t + 1 is read too
@@ -538,17 +429,75 @@ DLN_SIMD void conv1d_k3_f43_simd(const float* x, int c_in, int length, const flo
       _mm256_storeu_ps(vc + 5 * stride, _mm256_add_ps(_mm256_sub_ps(_mm256_mul_ps(four, d1), _mm256_mul_ps(five, d3)), d5));
     }
   }
-  // M [6][c_out][tv] = U_k [c_out, c_in] x V_k [c_in, tv], then the output transform, for
-  // output channels [o0, o1) (multiples of 4): a chunk of HelperThread::run, or all of them
+  // M [6][c_out][tv] = U_k [c_out, c_in] x V_k [c_in, tv]
   std::unique_ptr<float[]> m(new float[static_cast<size_t>(6) * c_out * tv]);
-  auto outputs = [&](int o0, int o1) {
-    conv_f43_outputs_simd(u, v.get(), m.get(), c_in, c_out, tv, length, bias, residual, relu, y, o0, o1);
-  };
-  const int chunks = helper ? std::min(4, c_out / 16) : 1;   // 16 channels or more a chunk
-  if (chunks > 1) {
-    helper->run(chunks, [&](int c) { outputs(chunk_begin(c, chunks, c_out, 4), chunk_begin(c + 1, chunks, c_out, 4)); });
-  } else {
-    outputs(0, c_out);
+  for (int k = 0; k < 6; ++k) {
+    const float* uk = u + static_cast<size_t>(k) * c_out * c_in;
+    const float* vk = v.get() + static_cast<size_t>(k) * c_in * tv;
+    float* mk = m.get() + static_cast<size_t>(k) * c_out * tv;
+    for (int o = 0; o < c_out; o += 4) {
+      for (int t = 0; t < tv; t += 32) {
+        __m256 acc[4][4];
+        for (int j = 0; j < 4; ++j)
+          for (int q = 0; q < 4; ++q) acc[j][q] = _mm256_setzero_ps();
+        for (int c = 0; c < c_in; ++c) {
+          const float* vr = vk + static_cast<size_t>(c) * tv + t;
+          const __m256 v0 = _mm256_loadu_ps(vr), v1 = _mm256_loadu_ps(vr + 8);
+          const __m256 v2 = _mm256_loadu_ps(vr + 16), v3 = _mm256_loadu_ps(vr + 24);
+          for (int j = 0; j < 4; ++j) {
+            const __m256 w = _mm256_broadcast_ss(uk + static_cast<size_t>(o + j) * c_in + c);
+            acc[j][0] = _mm256_fmadd_ps(w, v0, acc[j][0]);
+            acc[j][1] = _mm256_fmadd_ps(w, v1, acc[j][1]);
+            acc[j][2] = _mm256_fmadd_ps(w, v2, acc[j][2]);
+            acc[j][3] = _mm256_fmadd_ps(w, v3, acc[j][3]);
+          }
+        }
+        for (int j = 0; j < 4; ++j)
+          for (int q = 0; q < 4; ++q) _mm256_storeu_ps(mk + static_cast<size_t>(o + j) * tv + t + 8 * q, acc[j][q]);
+      }
+    }
+  }
+  // Y = A^T M, 8 tiles at a time, transposed to positions; then bias, residual, ReLU
+  std::unique_ptr<float[]> row(new float[static_cast<size_t>(4) * tv]);
+  const __m256 eight = _mm256_set1_ps(8.0f), zero = _mm256_setzero_ps();
+  const size_t kstride = static_cast<size_t>(c_out) * tv;
+  for (int o = 0; o < c_out; ++o) {
+    const float* mo = m.get() + static_cast<size_t>(o) * tv;
+    for (int t = 0; t < tv; t += 8) {
+      const __m256 m0 = _mm256_loadu_ps(mo + t), m1 = _mm256_loadu_ps(mo + kstride + t);
+      const __m256 m2 = _mm256_loadu_ps(mo + 2 * kstride + t), m3 = _mm256_loadu_ps(mo + 3 * kstride + t);
+      const __m256 m4 = _mm256_loadu_ps(mo + 4 * kstride + t), m5 = _mm256_loadu_ps(mo + 5 * kstride + t);
+      const __m256 s12 = _mm256_add_ps(m1, m2), d12 = _mm256_sub_ps(m1, m2);
+      const __m256 s34 = _mm256_add_ps(m3, m4), d34 = _mm256_sub_ps(m3, m4);
+      const __m256 y0 = _mm256_add_ps(_mm256_add_ps(m0, s12), s34);
+      const __m256 y1 = _mm256_fmadd_ps(two, d34, d12);
+      const __m256 y2 = _mm256_fmadd_ps(four, s34, s12);
+      const __m256 y3 = _mm256_add_ps(_mm256_fmadd_ps(eight, d34, d12), m5);
+      // 4 x 8 -> 8 x 4: in-lane 4 x 4 transposes, then the lanes' halves in tile order
+      const __m256 a = _mm256_unpacklo_ps(y0, y1), b = _mm256_unpackhi_ps(y0, y1);
+      const __m256 c = _mm256_unpacklo_ps(y2, y3), d = _mm256_unpackhi_ps(y2, y3);
+      const __m256 t0 = _mm256_shuffle_ps(a, c, 0x44), t1 = _mm256_shuffle_ps(a, c, 0xEE);
+      const __m256 t2 = _mm256_shuffle_ps(b, d, 0x44), t3 = _mm256_shuffle_ps(b, d, 0xEE);
+      float* r = row.get() + 4 * t;
+      _mm256_storeu_ps(r, _mm256_permute2f128_ps(t0, t1, 0x20));
+      _mm256_storeu_ps(r + 8, _mm256_permute2f128_ps(t2, t3, 0x20));
+      _mm256_storeu_ps(r + 16, _mm256_permute2f128_ps(t0, t1, 0x31));
+      _mm256_storeu_ps(r + 24, _mm256_permute2f128_ps(t2, t3, 0x31));
+    }
+    const __m256 bv = _mm256_set1_ps(bias[o]);
+    float* yo = y + static_cast<size_t>(o) * length;
+    const float* ro = residual ? residual + static_cast<size_t>(o) * length : nullptr;
+    int s = 0;
+    for (; s + 8 <= length; s += 8) {
+      __m256 val = _mm256_add_ps(_mm256_loadu_ps(row.get() + s), bv);
+      if (ro) val = _mm256_add_ps(val, _mm256_loadu_ps(ro + s));
+      if (relu) val = _mm256_max_ps(val, zero);
+      _mm256_storeu_ps(yo + s, val);
+    }
+    for (; s < length; ++s) {
+      const float val = row[s] + bias[o] + (ro ? ro[s] : 0.0f);
+      yo[s] = relu ? std::max(val, 0.0f) : val;
+    }
   }
 }
 
@@ -638,30 +587,20 @@ bool simd_available() {
 }
 
 void linear_f16(const float* x, int rows, int in, const uint16_t* weight, const float* bias, int out, bool relu,
-                float* y, Path path, HelperThread* helper) {
+                float* y, Path path) {
   require(rows >= 0 && in > 0 && out > 0, "linear_f16: rows >= 0, in > 0 and out > 0 required");
   require(x && weight && y, "linear_f16: null x, weight or y");
-  if (!use_simd(path)) {
-    linear_f16_scalar(x, rows, in, weight, bias, out, relu, y);
-    return;
-  }
-  const int chunks = helper ? helper_chunks(static_cast<size_t>(out) * in * sizeof(uint16_t), out) : 1;
-  if (chunks > 1) {
-    helper->run(chunks, [&](int c) {
-      linear_f16_simd(x, rows, in, weight, bias, out, relu, y, chunk_begin(c, chunks, out), chunk_begin(c + 1, chunks, out));
-    });
-  } else {
-    linear_f16_simd(x, rows, in, weight, bias, out, relu, y, 0, out);
-  }
+  if (use_simd(path)) linear_f16_simd(x, rows, in, weight, bias, out, relu, y);
+  else linear_f16_scalar(x, rows, in, weight, bias, out, relu, y);
 }
 
 int q8_padded_in(int in) { return (in + kQ8Group - 1) / kQ8Group * kQ8Group; }
 
 void linear_q8(const float* x, int rows, int in, const int8_t* weight, const float* scales, const float* bias,
-               int out, bool relu, float* y, Path path, HelperThread* helper) {
+               int out, bool relu, float* y, Path path) {
   require(rows >= 0 && in > 0 && out > 0, "linear_q8: rows >= 0, in > 0 and out > 0 required");
   require(x && weight && scales && y, "linear_q8: null x, weight, scales or y");
-  if (use_simd(path)) linear_q8_simd(x, rows, in, weight, scales, bias, out, relu, y, helper);
+  if (use_simd(path)) linear_q8_simd(x, rows, in, weight, scales, bias, out, relu, y);
   else linear_q8_scalar(x, rows, in, weight, scales, bias, out, relu, y);
 }
 
@@ -692,10 +631,10 @@ void winograd_f43_weights(const float* weight, int c_out, int c_in, float* u) {
 }
 
 void conv1d_k3_f43(const float* x, int c_in, int length, const float* u, const float* bias, int c_out,
-                   const float* residual, bool relu, float* y, Path path, HelperThread* helper) {
+                   const float* residual, bool relu, float* y, Path path) {
   require(c_in > 0 && c_out > 0 && length > 0, "conv1d_k3_f43: c_in, c_out and length must be positive");
   require(x && u && bias && y, "conv1d_k3_f43: null x, u, bias or y");
-  if (use_simd(path) && c_out % 4 == 0) conv1d_k3_f43_simd(x, c_in, length, u, bias, c_out, residual, relu, y, helper);
+  if (use_simd(path) && c_out % 4 == 0) conv1d_k3_f43_simd(x, c_in, length, u, bias, c_out, residual, relu, y);
   else conv1d_k3_f43_scalar(x, c_in, length, u, bias, c_out, residual, relu, y);
 }
 

@@ -1,7 +1,5 @@
 #include "dln/policy_kernels/networks.hpp"
 
-#include "dln/policy_kernels/helper_thread.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -15,9 +13,9 @@ void require(bool ok, const std::string& what) {
 
 std::string layer_name(const Chain& chain, size_t i) { return chain.name + " layer " + std::to_string(i); }
 
-void run_linear(const LinearLayer& l, const float* x, float* y, HelperThread* helper) {
-  if (l.w16) linear_f16(x, 1, l.in, l.w16, l.bias, l.out, l.relu, y, Path::kAuto, helper);
-  else linear_q8(x, 1, l.in, l.w8, l.scales, l.bias, l.out, l.relu, y, Path::kAuto, helper);
+void run_linear(const LinearLayer& l, const float* x, float* y) {
+  if (l.w16) linear_f16(x, 1, l.in, l.w16, l.bias, l.out, l.relu, y);
+  else linear_q8(x, 1, l.in, l.w8, l.scales, l.bias, l.out, l.relu, y);
 }
 
 // softmax in place, as torch computes it: exp(x - max) / sum
@@ -32,8 +30,8 @@ void softmax(float* x, int n) {
 // attention over n features of `dim` values laid out one after the other in `concat`:
 // weights = softmax(attention(concat)), then concat's k-th block is scaled by weights[k]
 // in place (the paper's f_c = [w_1 f_1, ..., w_n f_n])
-void attend(const Chain& attention, float* concat, int n, int dim, float* weights, HelperThread* helper) {
-  run_chain(attention, concat, weights, helper);
+void attend(const Chain& attention, float* concat, int n, int dim, float* weights) {
+  run_chain(attention, concat, weights);
   softmax(weights, n);   // a NaN input gives NaN weights (exp(NaN - max)): the caller sees it
   for (int k = 0; k < n; ++k) {
     float* block = concat + static_cast<size_t>(k) * dim;
@@ -119,10 +117,10 @@ void check(const ProposedNet& net) {
   check_chain_out(net.head_b, 2, "(v, w)");
 }
 
-void run_chain(const Chain& chain, const float* x, float* y, HelperThread* helper) {
+void run_chain(const Chain& chain, const float* x, float* y) {
   const size_t n = chain.layers.size();
   if (n == 1) {
-    run_linear(chain.layers[0], x, y, helper);
+    run_linear(chain.layers[0], x, y);
     return;
   }
   const size_t widest = static_cast<size_t>(chain.widest());
@@ -130,47 +128,44 @@ void run_chain(const Chain& chain, const float* x, float* y, HelperThread* helpe
   const float* in = x;
   for (size_t i = 0; i < n; ++i) {
     float* out = i + 1 == n ? y : (i % 2 == 0 ? ping.data() : pong.data());
-    run_linear(chain.layers[i], in, out, helper);
+    run_linear(chain.layers[i], in, out);
     in = out;
   }
 }
 
-void lidar_resnet(const LidarResNetWeights& lidar, const float* ranges_net, float* out, HelperThread* helper) {
+void lidar_resnet(const LidarResNetWeights& lidar, const float* ranges_net, float* out) {
   const int c = lidar.channels, length = lidar.pooled_length();
   const size_t size = static_cast<size_t>(c) * length;
   std::vector<float> x(size), y(size), z(size);
   stem_conv_maxpool(ranges_net, lidar.beams, lidar.stem_weight, lidar.stem_bias, c, x.data());
-  conv1d_k3_f43(x.data(), c, length, lidar.conv_u[0], lidar.conv_bias[0], c, nullptr, true, y.data(), Path::kAuto, helper);
-  conv1d_k3_f43(y.data(), c, length, lidar.conv_u[1], lidar.conv_bias[1], c, x.data(), true, z.data(), Path::kAuto, helper);
-  conv1d_k3_f43(z.data(), c, length, lidar.conv_u[2], lidar.conv_bias[2], c, nullptr, true, y.data(), Path::kAuto, helper);
-  conv1d_k3_f43(y.data(), c, length, lidar.conv_u[3], lidar.conv_bias[3], c, z.data(), true, x.data(), Path::kAuto, helper);
+  conv1d_k3_f43(x.data(), c, length, lidar.conv_u[0], lidar.conv_bias[0], c, nullptr, true, y.data());
+  conv1d_k3_f43(y.data(), c, length, lidar.conv_u[1], lidar.conv_bias[1], c, x.data(), true, z.data());
+  conv1d_k3_f43(z.data(), c, length, lidar.conv_u[2], lidar.conv_bias[2], c, nullptr, true, y.data());
+  conv1d_k3_f43(y.data(), c, length, lidar.conv_u[3], lidar.conv_bias[3], c, z.data(), true, x.data());
   avg_pool3(x.data(), c, length, out);
 }
 
 namespace {
 
-void lidar_map(const LidarResNetWeights& lidar, float scale, const float* ranges, float* out, HelperThread* helper) {
+void lidar_map(const LidarResNetWeights& lidar, float scale, const float* ranges, float* out) {
   std::vector<float> r(static_cast<size_t>(lidar.beams));
   for (int i = 0; i < lidar.beams; ++i) r[i] = ranges[i] * scale;
-  lidar_resnet(lidar, r.data(), out, helper);
+  lidar_resnet(lidar, r.data(), out);
 }
 
 }  // namespace
 
-void concat_controller_forward(const ConcatControllerNet& net, const float* ranges, const float* extra, float* cmd,
-                               HelperThread* helper) {
-  if (helper) helper->wake();
+void concat_controller_forward(const ConcatControllerNet& net, const float* ranges, const float* extra, float* cmd) {
   const int map = net.lidar.out_dim(), extras = static_cast<int>(net.extra_scale.size());
   std::vector<float> concat(static_cast<size_t>(map + extras));
-  lidar_map(net.lidar, net.lidar_scale, ranges, concat.data(), helper);
+  lidar_map(net.lidar, net.lidar_scale, ranges, concat.data());
   for (int i = 0; i < extras; ++i) concat[map + i] = extra[i] * net.extra_scale[i];
   float out[2];
-  run_chain(net.head, concat.data(), out, helper);
+  run_chain(net.head, concat.data(), out);
   for (int i = 0; i < 2; ++i) cmd[i] = out[i] * net.cmd_scale[i];
 }
 
-void proposed_forward(const ProposedNet& net, const ProposedInput& in, const ProposedOutput& out, HelperThread* helper) {
-  if (helper) helper->wake();
+void proposed_forward(const ProposedNet& net, const ProposedInput& in, const ProposedOutput& out) {
   const int dim = net.f_r.out();
   const size_t d = static_cast<size_t>(dim);
   // [f_g, f_r, f_h, f_o] side by side: attention a reads them so, f_c is them scaled
@@ -181,12 +176,12 @@ void proposed_forward(const ProposedNet& net, const ProposedInput& in, const Pro
   float* f_o = f_h + d;
 
   std::vector<float> map(static_cast<size_t>(net.lidar.out_dim()));
-  lidar_map(net.lidar, net.lidar_scale, in.ranges, map.data(), helper);
-  run_chain(net.f_r, map.data(), f_r, helper);
+  lidar_map(net.lidar, net.lidar_scale, in.ranges, map.data());
+  run_chain(net.f_r, map.data(), f_r);
 
   std::vector<float> g(static_cast<size_t>(2 * net.plan_points));
   for (size_t i = 0; i < g.size(); ++i) g[i] = in.plan[i] * net.position_scale;
-  run_chain(net.f_g, g.data(), f_g, helper);
+  run_chain(net.f_g, g.data(), f_g);
 
   // PointNet f_h: the shared MLP on the real rows only, max-pooled (ReLU outputs are >= 0,
   // so 0 is the max of no rows: nobody there gives fc(0), like the batched form)
@@ -198,7 +193,7 @@ void proposed_forward(const ProposedNet& net, const ProposedInput& in, const Pro
     if (!(in.people_mask[p] > 0.5f)) continue;
     const float* person = in.people + static_cast<size_t>(p) * net.people_dim;
     for (int i = 0; i < net.people_dim; ++i) row[i] = person[i] * net.position_scale;
-    run_chain(net.f_h_rows, row.data(), h.data(), helper);
+    run_chain(net.f_h_rows, row.data(), h.data());
     if (!anyone) {
       pooled = h;
       anyone = true;
@@ -207,28 +202,28 @@ void proposed_forward(const ProposedNet& net, const ProposedInput& in, const Pro
       for (int i = 0; i < width; ++i) pooled[i] = (std::isnan(h[i]) || h[i] > pooled[i]) ? h[i] : pooled[i];
     }
   }
-  run_chain(net.f_h_fc, pooled.data(), f_h, helper);
+  run_chain(net.f_h_fc, pooled.data(), f_h);
 
   const float odom[2] = {in.odom[0] * net.odom_scale[0], in.odom[1] * net.odom_scale[1]};
-  run_chain(net.f_o, odom, f_o, helper);
+  run_chain(net.f_o, odom, f_o);
 
   std::vector<float> f_v(3 * d);   // [f_l, f_r, f_g] for the controller, before f_c scales them
   std::copy(f_r, f_r + d, f_v.data() + d);
   std::copy(f_g, f_g + d, f_v.data() + 2 * d);
 
-  attend(net.attention_a, features.data(), 4, dim, out.a, helper);
+  attend(net.attention_a, features.data(), 4, dim, out.a);
   const int plan_values = 4 * net.future_steps;
-  run_chain(net.head_a, features.data(), out.local_plan, helper);
+  run_chain(net.head_a, features.data(), out.local_plan);
   std::vector<float> l_in(static_cast<size_t>(plan_values));
   for (int i = 0; i < plan_values; ++i) {
     out.local_plan[i] *= net.plan_out_scale[i % 4];
     l_in[i] = out.local_plan[i] * net.plan_in_scale[i % 4];
   }
 
-  run_chain(net.f_l, l_in.data(), f_v.data(), helper);
-  attend(net.attention_b, f_v.data(), 3, dim, out.b, helper);
+  run_chain(net.f_l, l_in.data(), f_v.data());
+  attend(net.attention_b, f_v.data(), 3, dim, out.b);
   float cmd[2];
-  run_chain(net.head_b, f_v.data(), cmd, helper);
+  run_chain(net.head_b, f_v.data(), cmd);
   for (int i = 0; i < 2; ++i) out.cmd[i] = cmd[i] * net.cmd_scale[i];
 }
 

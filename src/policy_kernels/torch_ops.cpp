@@ -4,48 +4,14 @@
 #include <ATen/ATen.h>
 #include <torch/library.h>
 
-#include <memory>
-#include <mutex>
 #include <tuple>
 
-#include "dln/policy_kernels/helper_thread.hpp"
 #include "dln/policy_kernels/kernels.hpp"
 #include "dln/policy_kernels/networks.hpp"
 
 namespace {
 
 namespace K = dln::kernels;
-
-// The process's policy threads (torch.ops.dln.set_policy_threads): 1 (the default) runs the
-// fused policies on the calling thread; 2 adds a HelperThread that takes a share of the
-// large layers. Like torch.set_num_threads, a setting of the process; the fused operators
-// run one at a time under this lock (a HelperThread serves one caller).
-struct PolicyThreads {
-  std::mutex mutex;
-  std::unique_ptr<K::HelperThread> helper;
-};
-
-PolicyThreads& policy_threads() {
-  static PolicyThreads threads;
-  return threads;
-}
-
-int64_t set_policy_threads(int64_t threads) {
-  TORCH_CHECK(threads == 1 || threads == 2, "dln: set_policy_threads takes 1 or 2, got ", threads);
-  PolicyThreads& p = policy_threads();
-  std::lock_guard<std::mutex> lock(p.mutex);
-  const int64_t before = p.helper ? 2 : 1;
-  if (threads == 2 && !p.helper) p.helper = std::make_unique<K::HelperThread>();
-  if (threads == 1) p.helper.reset();
-  return before;
-}
-
-// Chunks the helper thread has run since it was started (0 without one): tests check that it takes part.
-int64_t policy_helper_chunks() {
-  PolicyThreads& p = policy_threads();
-  std::lock_guard<std::mutex> lock(p.mutex);
-  return p.helper ? static_cast<int64_t>(p.helper->helper_chunks()) : 0;
-}
 
 void check_float(const at::Tensor& t, const char* name) {
   TORCH_CHECK(t.scalar_type() == at::kFloat, "dln: ", name, " must be float32, got ", t.scalar_type());
@@ -157,12 +123,7 @@ at::Tensor conv1d_k3_f43(const at::Tensor& x, const at::Tensor& u, const at::Ten
   TORCH_CHECK(x.dim() == 3, "dln: conv1d_k3_f43 x must be [B, C, L]");
   TORCH_CHECK(u.dim() == 3 && u.size(0) == 6 && u.size(2) == x.size(1),
               "dln: conv1d_k3_f43 u must be [6, c_out, ", x.size(1), "]");
-  // the per-layer operator runs on the calling thread (the helper serves the fused operators)
-  constexpr ConvKernel one_thread = [](const float* xp, int c_in, int length, const float* up, const float* b, int c_out,
-                                       const float* r, bool act, float* y, K::Path path) {
-    K::conv1d_k3_f43(xp, c_in, length, up, b, c_out, r, act, y, path);
-  };
-  return conv_k3_batched("conv1d_k3_f43", one_thread, x, u, u.size(1), bias, residual, relu);
+  return conv_k3_batched("conv1d_k3_f43", &K::conv1d_k3_f43, x, u, u.size(1), bias, residual, relu);
 }
 
 // ranges [B, L]; weight [c_out, 1, 7] or [c_out, 7]; bias [c_out] -> [B, c_out, pooled]
@@ -338,8 +299,6 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> proposed_forward(
   at::Tensor cmd = at::empty({batch, 2}, ranges.options());
   at::Tensor local_plan = at::empty({batch, net.future_steps, 4}, ranges.options());
   at::Tensor a = at::empty({batch, 4}, ranges.options()), b = at::empty({batch, 3}, ranges.options());
-  PolicyThreads& threads = policy_threads();
-  std::lock_guard<std::mutex> lock(threads.mutex);
   for (int64_t i = 0; i < batch; ++i) {
     K::ProposedInput in;
     in.ranges = rc.data_ptr<float>() + i * beams;
@@ -352,7 +311,7 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor, at::Tensor> proposed_forward(
     out.local_plan = local_plan.data_ptr<float>() + i * 4 * net.future_steps;
     out.a = a.data_ptr<float>() + i * 4;
     out.b = b.data_ptr<float>() + i * 3;
-    K::proposed_forward(net, in, out, threads.helper.get());
+    K::proposed_forward(net, in, out);
   }
   return {cmd, local_plan, a, b};
 }
@@ -384,11 +343,9 @@ std::tuple<at::Tensor, at::Tensor> concat_controller_forward(const at::Tensor& r
   }
   const at::Tensor rc = contiguous_float(ranges, "ranges"), ec = contiguous_float(extra, "extra");
   at::Tensor cmd = at::empty({batch, 2}, ranges.options());
-  PolicyThreads& threads = policy_threads();
-  std::lock_guard<std::mutex> lock(threads.mutex);
   for (int64_t i = 0; i < batch; ++i) {
     K::concat_controller_forward(net, rc.data_ptr<float>() + i * beams, ec.data_ptr<float>() + i * extras,
-                                 cmd.data_ptr<float>() + i * 2, threads.helper.get());
+                                 cmd.data_ptr<float>() + i * 2);
   }
   return {cmd, at::empty({batch, 0}, ranges.options())};
 }
@@ -396,8 +353,6 @@ std::tuple<at::Tensor, at::Tensor> concat_controller_forward(const at::Tensor& r
 }  // namespace
 
 TORCH_LIBRARY(dln, m) {
-  m.def("set_policy_threads(int threads) -> int", &set_policy_threads);
-  m.def("policy_helper_chunks() -> int", &policy_helper_chunks);
   m.def("linear_f16(Tensor x, Tensor weight, Tensor bias, bool relu) -> Tensor", &linear_f16);
   m.def("linear_q8(Tensor x, Tensor weight, Tensor scales, Tensor bias, bool relu) -> Tensor", &linear_q8);
   m.def("conv1d_k3(Tensor x, Tensor weight, Tensor bias, Tensor? residual, bool relu) -> Tensor", &conv1d_k3);

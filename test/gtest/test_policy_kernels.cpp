@@ -3,14 +3,11 @@
 #include <gtest/gtest.h>
 #include <immintrin.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <random>
-#include <thread>
 #include <vector>
 
-#include "dln/policy_kernels/helper_thread.hpp"
 #include "dln/policy_kernels/kernels.hpp"
 
 namespace K = dln::kernels;
@@ -518,74 +515,4 @@ TEST(PolicyNetworks, ConcatControllerScalesItsInputsAndOutputs) {
   EXPECT_EQ(cmd[1], head[1] * 1.2f);
   net.extra_scale.pop_back();   // the head takes one more input than it would get
   EXPECT_THROW(K::check(net), K::KernelError);
-}
-
-TEST(HelperThread, RunsEveryIndexOnceAndTakesPart) {
-  K::HelperThread helper;
-  std::vector<std::atomic<int>> calls(64);
-  uint64_t expected_total = 0;
-  for (int round = 0; round < 3000; ++round) {
-    const int n = 1 + round % 40;
-    for (int i = 0; i < n; ++i) calls[i].store(0);
-    helper.run(n, [&](int i) {
-      calls[i].fetch_add(1);
-      for (volatile int spin = 0; spin < 200; ++spin) {
-      }
-    });
-    for (int i = 0; i < n; ++i) ASSERT_EQ(calls[i].load(), 1) << "round " << round << " index " << i;
-    expected_total += n;
-  }
-  EXPECT_LE(helper.helper_chunks(), expected_total);
-  if (std::thread::hardware_concurrency() >= 2) {
-    EXPECT_GT(helper.helper_chunks(), 0u);
-  }
-}
-
-TEST(HelperThread, AnErrorReachesTheCallerAndTheNextRunWorks) {
-  K::HelperThread helper;
-  std::atomic<int> ran{0};
-  EXPECT_THROW(helper.run(8, [&](int i) {
-    if (i == 0) throw K::KernelError("chunk 0");
-    ran.fetch_add(1);
-  }), K::KernelError);
-  std::vector<int> seen(5, 0);
-  helper.run(5, [&](int i) { seen[i] += 1; });
-  EXPECT_EQ(seen, std::vector<int>(5, 1));
-}
-
-TEST(HelperThread, SplitLayersAreBitIdenticalToOneThread) {
-  K::HelperThread helper;
-  // float16, 512 -> 256 (256 KB): rows 1 and 3
-  const int in = 512, out = 256;
-  std::vector<uint16_t> w16(static_cast<size_t>(in) * out);
-  const std::vector<float> wf = randoms(w16.size(), 21, 0.05f);
-  for (size_t i = 0; i < w16.size(); ++i) w16[i] = K::float_to_half(wf[i]);
-  const std::vector<float> bias = randoms(out, 22), x = randoms(3 * in, 23);
-  for (int rows : {1, 3}) {
-    std::vector<float> one(static_cast<size_t>(rows) * out), two(one.size());
-    K::linear_f16(x.data(), rows, in, w16.data(), bias.data(), out, true, one.data());
-    K::linear_f16(x.data(), rows, in, w16.data(), bias.data(), out, true, two.data(), K::Path::kAuto, &helper);
-    for (size_t i = 0; i < one.size(); ++i) ASSERT_EQ(one[i], two[i]) << "f16 rows " << rows << " at " << i;
-  }
-  // int8, 1000 -> 512
-  const Q8Layer q(1000, 512, 24);
-  const std::vector<float> xq = randoms(q.in, 25), bq = randoms(q.out, 26);
-  std::vector<float> one(q.out), two(q.out);
-  K::linear_q8(xq.data(), 1, q.in, q.q.data(), q.scales.data(), bq.data(), q.out, false, one.data());
-  K::linear_q8(xq.data(), 1, q.in, q.q.data(), q.scales.data(), bq.data(), q.out, false, two.data(), K::Path::kAuto,
-               &helper);
-  for (int i = 0; i < q.out; ++i) ASSERT_EQ(one[i], two[i]) << "q8 at " << i;
-  // Winograd convolution, the lidar ResNet's shape: 64 channels over 120 positions, residual + ReLU
-  const int c = 64, length = 120;
-  const std::vector<float> weight = randoms(static_cast<size_t>(c) * c * 3, 27, 0.1f), cb = randoms(c, 28),
-                           xc = randoms(static_cast<size_t>(c) * length, 29), res = randoms(xc.size(), 30);
-  std::vector<float> u(static_cast<size_t>(6) * c * c);
-  K::winograd_f43_weights(weight.data(), c, c, u.data());
-  std::vector<float> y1(xc.size()), y2(xc.size());
-  K::conv1d_k3_f43(xc.data(), c, length, u.data(), cb.data(), c, res.data(), true, y1.data());
-  K::conv1d_k3_f43(xc.data(), c, length, u.data(), cb.data(), c, res.data(), true, y2.data(), K::Path::kAuto, &helper);
-  for (size_t i = 0; i < y1.size(); ++i) ASSERT_EQ(y1[i], y2[i]) << "conv at " << i;
-  if (std::thread::hardware_concurrency() >= 2) {
-    EXPECT_GT(helper.helper_chunks(), 0u);
-  }
 }

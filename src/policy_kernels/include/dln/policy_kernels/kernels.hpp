@@ -21,8 +21,6 @@
 
 namespace dln::kernels {
 
-class HelperThread;   // helper_thread.hpp: a second thread for the large layers (optional)
-
 class KernelError : public std::invalid_argument {
  public:
   explicit KernelError(const std::string& what) : std::invalid_argument(what) {}
@@ -40,10 +38,8 @@ bool simd_available();
 
 // y[n, o] = act(bias[o] + sum_i weight[o, i] * x[n, i]) for n < rows.
 // x [rows, in] fp32, weight [out, in] binary16 bits, bias [out] fp32 or nullptr, y [rows, out].
-// With a HelperThread, layers of 64 KB of weights or more are split by output rows between
-// the caller and the helper (bit-identical results); so are linear_q8 and conv1d_k3_f43.
 void linear_f16(const float* x, int rows, int in, const uint16_t* weight, const float* bias, int out,
-                bool relu, float* y, Path path = Path::kAuto, HelperThread* helper = nullptr);
+                bool relu, float* y, Path path = Path::kAuto);
 
 // Group-quantised linear layer (int8 weights, int16 activations, one scale per 64 weights):
 // half the bytes of linear_f16 and, on AVX2, integer multiply-adds instead of conversions.
@@ -56,7 +52,7 @@ void linear_f16(const float* x, int rows, int in, const uint16_t* weight, const 
 constexpr int kQ8Group = 64;
 int q8_padded_in(int in);   // in rounded up to a multiple of kQ8Group
 void linear_q8(const float* x, int rows, int in, const int8_t* weight, const float* scales, const float* bias,
-               int out, bool relu, float* y, Path path = Path::kAuto, HelperThread* helper = nullptr);
+               int out, bool relu, float* y, Path path = Path::kAuto);
 
 // 1-D convolution, kernel 3, stride 1, zero padding 1 (length kept), per batch item:
 // y[c_out, t] = act(bias[c_out] + sum_{c_in, k} weight[c_out, c_in, k] * x[c_in, t + k - 1]
@@ -72,8 +68,7 @@ void conv1d_k3(const float* x, int c_in, int length, const float* weight, const 
 // deploy time); conv1d_k3_f43 takes u in place of weight, otherwise as conv1d_k3.
 void winograd_f43_weights(const float* weight, int c_out, int c_in, float* u);
 void conv1d_k3_f43(const float* x, int c_in, int length, const float* u, const float* bias, int c_out,
-                   const float* residual, bool relu, float* y, Path path = Path::kAuto,
-                   HelperThread* helper = nullptr);
+                   const float* residual, bool relu, float* y, Path path = Path::kAuto);
 
 // The lidar ResNet's stem: conv kernel 7, stride 3, zero padding 3, one input channel,
 // + bias, ReLU, then max-pool 3/3. x [length]; weight [c_out, 7]; y [c_out, pooled_length(length)].

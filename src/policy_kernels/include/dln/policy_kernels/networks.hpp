@@ -102,13 +102,11 @@ void check(const ConcatControllerNet& net);
 void check(const ProposedNet& net);
 
 // y = chain(x): x [chain.in()], y [chain.out()].
-void run_chain(const Chain& chain, const float* x, float* y, HelperThread* helper = nullptr);
+void run_chain(const Chain& chain, const float* x, float* y);
 // out [lidar.out_dim()] from ranges already in network units [lidar.beams].
-void lidar_resnet(const LidarResNetWeights& lidar, const float* ranges_net, float* out, HelperThread* helper = nullptr);
+void lidar_resnet(const LidarResNetWeights& lidar, const float* ranges_net, float* out);
 // cmd [2] from ranges [beams] m and extra [extra_scale.size()].
-void concat_controller_forward(const ConcatControllerNet& net, const float* ranges, const float* extra, float* cmd,
-                               HelperThread* helper = nullptr);
-void proposed_forward(const ProposedNet& net, const ProposedInput& in, const ProposedOutput& out,
-                      HelperThread* helper = nullptr);
+void concat_controller_forward(const ConcatControllerNet& net, const float* ranges, const float* extra, float* cmd);
+void proposed_forward(const ProposedNet& net, const ProposedInput& in, const ProposedOutput& out);
 
 }  // namespace dln::kernels
