@@ -143,7 +143,7 @@ class FreeRunCheck(unittest.TestCase):
 
     def check_viz(self, seen, sent_people, expect_local_plan):
         self.assertGreaterEqual(len(seen["markers"]), 3, "deep_nav/markers: fewer than 3 arrays in 3 s (2 Hz)")
-        for array in seen["markers"]:
+        for k, array in enumerate(seen["markers"]):
             by_ns = {}
             for m in array.markers:
                 by_ns.setdefault(m.ns, []).append(m)
@@ -152,7 +152,10 @@ class FreeRunCheck(unittest.TestCase):
             self.assertAlmostEqual(fp.pose.position.x, 0.0)   # the robot stays at the map's origin here
             bodies = {m.id: (m.pose.position.x, m.pose.position.y) for m in by_ns.get("people", [])}
             labels = {m.id: (m.text, m.pose.position.x, m.pose.position.y) for m in by_ns.get("people_ids", [])}
-            self.assertEqual(set(bodies), set(PEOPLE), f"people markers {sorted(bodies)}")
+            # the first array may come before the first people message (free-running)
+            self.assertTrue(set(bodies) <= set(PEOPLE), f"people markers {sorted(bodies)}")
+            if k > 0:
+                self.assertEqual(set(bodies), set(PEOPLE), f"people markers {sorted(bodies)} (array {k})")
             for pid, xy in bodies.items():
                 self.assertIn(xy, sent_people[pid], f"person {pid}'s marker at {xy}: never sent there")
                 self.assertEqual(labels[pid], (str(pid),) + xy, f"person {pid}'s label")
