@@ -39,7 +39,9 @@ inline bool transformAt(const tf2_ros::Buffer& buffer, const std::string& target
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(wait_s);
   while (!buffer.canTransform(target, source, stamp, error)) {
     if (ros::WallTime::now() > deadline || !ros::ok()) return false;
-    ros::WallDuration(0.0005).sleep();
+    // 50 us: map -> odom usually lands within that (the tf listener's thread inserts it while
+    // this callback runs); a 0.5 ms poll delayed G by >= 0.5 ms on about half the ticks
+    ros::WallDuration(0.00005).sleep();
   }
   *out = buffer.lookupTransform(target, source, stamp);
   return true;
