@@ -4,21 +4,21 @@ genpy builds every nested message of a nav_msgs/Path (a Header and a genpy.Time 
 an Odometry (two 36-float covariance tuples) or a TrackedPersons (a Pose and a Twist per
 person) in pure Python: 50-140 us a message, on every tick, on the path from the planner's
 G to cmd_vel. These subclasses keep the message's type and MD5 sum (rospy still checks both
-when it connects) but decode straight from the wire bytes with struct / numpy, in 5-15 us:
+when it connects) but decode straight from the wire bytes with struct / numpy, in 10-40 us:
 
 - LeanPath:           header; xy, an [N, 2] float64 array of the poses' positions (no poses);
 - LeanOdometry:       header, child_frame_id; x, y, qx, qy, qz, qw of pose.pose; v, w
                       (twist.twist.linear.x, angular.z); no covariances;
 - LeanTrackedPersons: header; ids (int64), xy [N, 2] and vxy [N, 2] float64 arrays; no persons.
 
-And one class to publish: LeanLocalPlan, a nav_msgs/Path serialised in one pass from an
-[N, 3] (x, y, yaw) array (the same bytes as the genpy Path it replaces: every pose carries
+And one class to publish: LeanLocalPlan, a nav_msgs/Path serialised in one pass from
+(x, y, yaw) rows (the same bytes as the genpy Path it replaces: every pose carries
 the path's header; 5 poses every tick).
 
 The fields they do not decode are absent (reading one raises AttributeError), so code that
 expects a full message fails loudly instead of reading defaults. A short or malformed
-buffer raises genpy.DeserializationError, as genpy's own classes do. tests/pytest checks
-each class against genpy's decoding of the same bytes.
+buffer raises genpy.DeserializationError, as genpy's own classes do.
+test/pytest/test_lean_msgs.py checks each class against genpy on the same bytes.
 """
 import math
 import struct
@@ -137,7 +137,7 @@ class LeanLocalPlan(Path):
     __slots__ = ("xyyaw",)
 
     def __init__(self, stamp, frame_id, xyyaw):
-        """stamp: a genpy.Time (rospy.Time); xyyaw: [N, 3] poses (m, m, rad) in frame_id."""
+        """stamp: a genpy.Time (rospy.Time); xyyaw: (x, y, yaw) rows (m, m, rad) in frame_id."""
         self.header = Header(0, stamp, frame_id)
         self.xyyaw = xyyaw
 

@@ -13,7 +13,8 @@ anyway, in C++; until session 8 the bench added rospy subscribers of its own):
   hand-shake before the loop and the bag written and scored by the referee after it (what
   sessions 5-8 printed as deep_loop_rtf);
 - CPU per tick of each process of the stack (user + system time from /proc, all threads,
-  over the episode, divided by its ticks; "bench" is this process: worker and probe).
+  sampled inside the loop, divided by the ticks between the samples; "bench" is this
+  process: the worker and the sampler).
 Prints scan_to_cmd_p50_ms, scan_to_cmd_p99_ms, deep_loop_rtf and deep_episode_rtf.
 
 --vs TREE compares this checkout with another one (e.g. `git worktree add /tmp/old REV`):
@@ -68,8 +69,10 @@ class LoopProbe:
 
     SAMPLE_S = 0.1
 
-    def __init__(self, recorder="/recorder"):
+    def __init__(self, recorder=None):
         import rospy
+        if recorder is None:   # the name the worker gives its recorder
+            from episode_worker import RECORDER as recorder
         from deep_local_nav.srv import ArrivalTimes
         try:
             rospy.wait_for_service(recorder + "/arrival_times", timeout=30.0)
