@@ -824,7 +824,10 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
                 _warn(f"warning: {path}: the odometry follows the paired cmd_vel at only {agree} of {checked} ticks "
                       f"({mode}): the commands may be misaligned (try --cmd-align)")
             row.update(samples=n, episodes=len(episodes), cmd_alignment=mode, cmd_check=f"{agree}/{checked}",
-                       dropped=";".join(f"{k}={drops[k]}" for k in DROP_REASONS if drops[k]),
+                       # the tick reasons, then the episodes left out by --outcomes (a failed
+                       # episode's bag is otherwise "empty" for a reason it did not have)
+                       dropped=";".join(f"{k}={drops[k]}" for k in (*DROP_REASONS, *sorted(set(drops) - set(DROP_REASONS)))
+                                        if drops[k]),
                        seconds=round(time.time() - t0, 3))
             if n == 0:
                 row.update(status="empty", reason="no usable sample (" + (row["dropped"] or "no sample tick") + ")")

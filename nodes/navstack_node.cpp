@@ -1,6 +1,7 @@
 // navstack_node: the classical "Nav. Stack" baseline (layered costmap with a social
 // layer + DWA), and, with ~mode:=expert, the privileged expert that stands in for the
-// paper's tele-operator (true people from sim/state, predicted ahead, longer horizon).
+// paper's tele-operator (true people from sim/state, a longer horizon, a higher social
+// weight with patience; DwaConfig::expert()).
 //
 // One command per control tick: when G (global_plan/sampled), odom and scan of the same
 // stamp are in (and, with ~exact_sync, tracked_persons or sim/state of it too), it

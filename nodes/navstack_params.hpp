@@ -43,6 +43,8 @@ inline void readDwa(ros::NodeHandle& nh, navstack::DwaConfig* c) {
   nh.param("person_margin", c->person_margin, c->person_margin);
   nh.param("predict_people", c->predict_people, c->predict_people);
   nh.param("progress_timeout", c->progress_timeout, c->progress_timeout);
+  nh.param("social_patience", c->social_patience, c->social_patience);
+  nh.param("social_relief", c->social_relief, c->social_relief);
   c->validate();
 }
 

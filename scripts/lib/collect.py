@@ -96,7 +96,13 @@ def main():
     p.add_argument("--method", default="split", choices=["split", "expert", "baseline"],
                    help="split: the paper's mix (default); expert / baseline: one controller for every scenario")
     p.add_argument("--episode-timeout", type=float, default=120.0, help="wall seconds before a worker counts as hung")
+    p.add_argument("--navstack-param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a private parameter of navstack_node, e.g. expert/social_weight=9 (repeatable)")
     args = p.parse_args()
+    for item in args.navstack_param:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            p.error(f"--navstack-param {item!r}: expected NAME=VALUE")
     from tqdm import tqdm
 
     out = os.path.abspath(args.out)
@@ -190,7 +196,8 @@ def main():
         # The worker gives up on an episode after episode_timeout itself; silence past that
         # plus a grace period means it is hung.
         run_tasks([with_bag(t) for t in queue],
-                  lambda slot, first: WorkerProc(slot, out, first["scenario"], args.episode_timeout),
+                  lambda slot, first: WorkerProc(slot, out, first["scenario"], args.episode_timeout,
+                                                 [a for item in args.navstack_param for a in ("--navstack-param", item)]),
                   args.workers, args.episode_timeout + min(30.0, args.episode_timeout), handle,
                   should_stop=lambda: stop["now"])
         bar.close()

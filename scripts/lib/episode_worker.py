@@ -134,10 +134,11 @@ class EpisodeRunner:
 
 class Worker:
     def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
-                 lockstep=True, controller_cpus=None):
+                 lockstep=True, controller_cpus=None, navstack_params=None):
         """controller: navstack (serves the tasks' expert / baseline methods) or a deep
         policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD).
-        controller_cpus: pin the controller node to these CPUs (roslaunchless.controller_cpus)."""
+        controller_cpus: pin the controller node to these CPUs (roslaunchless.controller_cpus).
+        navstack_params: more private parameters of navstack_node ({"expert/social_weight": "9"})."""
         self.controller = controller
         self.stack = Stack(log_dir)
         self.stack.start_master(use_sim_time=False)
@@ -155,7 +156,8 @@ class Worker:
             "min_state_subscribers": 1, "lockstep_timeout": lockstep_timeout, "lockstep": "true" if lockstep else "false"})
         self.stack.node("global_planner", "global_planner_node")
         if controller == "navstack":
-            self.stack.node("navstack", "navstack_node", {"mode": "expert"}, cpus=controller_cpus)
+            self.stack.node("navstack", "navstack_node", {"mode": "expert", **(navstack_params or {})},
+                            cpus=controller_cpus)
         elif controller in DEEP_METHODS:
             params = {"method": controller, "lockstep": "true" if lockstep else "false"}
             if model_dir:
@@ -195,12 +197,14 @@ def main():
     parser.add_argument("--lockstep-timeout", type=float, default=2.0)
     parser.add_argument("--controller", default="navstack", help="navstack, proposed, gc or tc")
     parser.add_argument("--model-dir", default=None)
+    parser.add_argument("--navstack-param", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
+    navstack_params = dict(item.split("=", 1) for item in args.navstack_param)
     out = sys.stdout
     sys.stdout = sys.stderr  # keep the protocol channel clean of stray prints
     try:
         worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout, args.controller,
-                        args.model_dir)
+                        args.model_dir, navstack_params=navstack_params)
     except Exception as err:  # noqa: BLE001 - reported to the parent as one line
         out.write(json.dumps({"ready": False, "error": str(err)}) + "\n")
         out.flush()

@@ -60,6 +60,8 @@ void DwaConfig::validate() const {
     throw ConfigError("dwa: stuck_timeout, stuck_distance and stuck_angle must be >= 0");
   if (!nonNegativeFinite(progress_timeout) || !nonNegativeFinite(progress_distance))
     throw ConfigError("dwa: progress_timeout and progress_distance must be >= 0");
+  if (!nonNegativeFinite(social_patience) || !std::isfinite(social_relief) || social_relief < 0.0 || social_relief > 1.0)
+    throw ConfigError("dwa: social_patience must be >= 0 and social_relief in [0, 1]");
   if (!nonNegativeFinite(twirling_weight) || !positiveFinite(max_rollout_rotation))
     throw ConfigError("dwa: twirling_weight must be >= 0, max_rollout_rotation > 0");
   if (!nonNegativeFinite(replan_interval) || !positiveFinite(replan_robot_radius))
@@ -70,11 +72,15 @@ void DwaConfig::validate() const {
 
 DwaConfig DwaConfig::expert() {
   DwaConfig c;
-  c.predict_people = true;
+  // Session 10: on E4 train 0-299 the predicting expert (social weight 6, 0.8 m clearance for
+  // 2 s) had 227 PS events against the baseline's 167: it stopped to let people pass just
+  // ahead and they walked into its personal space. The snapshot with weight 9 has 122 and
+  // reaches 295 of 300; without the patience (weight 9 for ever) it reached 289.
+  c.predict_people = false;
+  c.social_weight = 9.0;
+  c.social_patience = 8.0;
+  c.social_relief = 0.2;
   c.sim_time = 3.0;
-  // constant velocity is wrong beyond a couple of seconds (people turn round on their
-  // loops): a hard clearance over the whole 3 s blocks crossings and chases the robot round
-  c.person_reject_time = 2.0;
   c.progress_timeout = 15.0;
   c.recovery_backup_first = true;
   return c;
@@ -95,6 +101,7 @@ void DwaPlanner::reset() {
   anchor_set_ = false;
   anchor_ticks_ = 0;
   progress_ticks_ = -1;
+  patience_ticks_ = -1;
   running_ = Command::Mode::Normal;
   running_left_ = 0;
 }
@@ -105,6 +112,7 @@ void DwaPlanner::updatePath(const std::vector<planning::Point>& path) {
   if (same) return;
   input_ = path;
   progress_ticks_ = -1;  // a new goal (a re-plan keeps it: its remaining distance is comparable)
+  patience_ticks_ = -1;
   setActivePath(path);
 }
 
@@ -543,6 +551,18 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
     cmd.trajectory.assign(1, robot);
     return cmd;
   }
+  // social patience: counted on every call, a running recovery's too
+  if (config_.social_patience > 0.0) {
+    const planning::Point& cp = path_[closest];
+    const double remaining = arc_.back() - arc_[closest] + std::hypot(cp.x - robot.x, cp.y - robot.y);
+    if (patience_ticks_ < 0 || remaining < patience_best_ - config_.progress_distance) {
+      patience_best_ = remaining;
+      patience_ticks_ = 0;
+    } else {
+      ++patience_ticks_;
+    }
+    cmd.social_relieved = patience_ticks_ * config_.control_period >= config_.social_patience;
+  }
   // a running recovery goes on while its motion stays collision-free
   if (running_left_ > 0) {
     --running_left_;
@@ -638,6 +658,7 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
     for (int k = 0; k < per_person; ++k)
       step_prepared_[a * per_person + k] = model.prepare(active_[a].person, predict ? (k + 1) * dt : 0.0);
   const double inv_amp = 1.0 / model.config().amplitude;
+  const double social_weight = config_.social_weight * (cmd.social_relieved ? config_.social_relief : 1.0);
   const int reject_steps = config_.person_reject_time > 0.0
                                ? static_cast<int>(std::lround(config_.person_reject_time / dt))
                                : steps;
@@ -710,7 +731,7 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
                                           : std::hypot(goal_seed_.x - fx, goal_seed_.y - fy) + config_.unreachable_penalty;
       const double score = config_.path_weight * pdist + config_.goal_weight * gdist +
                            config_.obstacle_weight * max_cost / 252.0 +
-                           config_.social_weight * social * inv_amp * dt * steps / n_steps +
+                           social_weight * social * inv_amp * dt * steps / n_steps +
                            config_.speed_weight * (config_.max_v - vi) / config_.max_v +
                            config_.twirling_weight * std::abs(wi) / config_.max_w;
       if (score < best_score) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <random>
 #include <string>
 
@@ -165,6 +166,9 @@ struct Loop {
   bool track_walls = false;
   bool keep_commands = false;
   int replans = 0;
+  int relieved_ticks = 0;               // commands with the social patience run out
+  // moves the people one 0.1 s tick (default: constant velocity)
+  std::function<void(std::vector<Person>&)> move_people;
 
   bool footprintHitsWorld() const {
     const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
@@ -202,9 +206,14 @@ struct Loop {
       robot.x += v * 0.1 * std::cos(robot.yaw + 0.05 * w);
       robot.y += v * 0.1 * std::sin(robot.yaw + 0.05 * w);
       robot.yaw += w * 0.1;
-      for (Person& p : people) {
-        p.x += p.vx * 0.1;
-        p.y += p.vy * 0.1;
+      relieved_ticks += cmd.social_relieved;
+      if (move_people) {
+        move_people(people);
+      } else {
+        for (Person& p : people) {
+          p.x += p.vx * 0.1;
+          p.y += p.vy * 0.1;
+        }
       }
       if (keep_commands) commands.push_back(std::move(cmd));
     }
@@ -701,32 +710,40 @@ namespace {
 // A person crossing the robot's straight path (along +x at y = 6) at x = 5.5, `dir` = +1
 // walking up (+y), -1 down, reaching the path `when` seconds after the start. The robot
 // starts at rest and reaches x ~ 5.5 after ~6.5 s, so when = 6.5 is a collision course.
-Loop crossing(bool expert, bool social, double when, double dir, double speed = 1.2) {
+Loop crossing(const DwaConfig& config, double when, double dir, double speed = 1.2) {
   Loop loop;
   loop.static_map = room(16.0, 12.0);
   loop.world = loop.static_map;
-  loop.dwa_config = expert ? DwaConfig::expert() : DwaConfig{};
-  if (!social) loop.dwa_config.social_weight = 0.0;
+  loop.dwa_config = config;
   loop.robot = {2.0, 6.0, 0.0};
   loop.path = straightPath({2.0, 6.0}, {14.0, 6.0});
   loop.people = {{5.5, 6.0 - dir * speed * when, 0.0, dir * speed}};
   loop.run(300);
   return loop;
 }
+Loop crossing(bool expert, bool social, double when, double dir, double speed = 1.2) {
+  DwaConfig config = expert ? DwaConfig::expert() : DwaConfig{};
+  if (!social) config.social_weight = 0.0;
+  return crossing(config, when, dir, speed);
+}
 }  // namespace
 
 TEST(Dwa, ExpertKeepsOutOfPersonalSpaceOfACrossingPerson) {
-  for (const double when : {4.5, 5.5, 6.5, 7.5})
+  // a person crossing ahead of the robot (1.2 m/s, reaching the path 4.5-6.5 s after the
+  // start, when the robot gets there after ~6.5 s): the expert's 1.5x social weight keeps
+  // it outside their personal space
+  for (const double when : {4.5, 5.5, 6.5})
     for (const double dir : {1.0, -1.0}) {
       const Loop with = crossing(true, true, when, dir);
       EXPECT_GT(with.min_person_distance, 1.2) << when << " " << dir;  // outside personal space (DESIGN §6: PS)
       EXPECT_TRUE(with.reached) << when << " " << dir;
       EXPECT_FALSE(with.footprint_hit);
     }
-  // without the social term only the hard clearance (0.45 + 0.25 + 0.1 m) is left
-  const Loop without = crossing(true, false, 6.5, 1.0);
-  EXPECT_LT(without.min_person_distance, 1.0);
-  EXPECT_GT(without.min_person_distance, 0.75);
+  // one catching up from the side-rear (the robot is already past), who does not yield
+  // either: seen as a snapshot, as by the baseline, but no contact (PC, 0.5 m)
+  for (const double dir : {1.0, -1.0}) EXPECT_GT(crossing(true, true, 7.5, dir).min_person_distance, 0.5) << dir;
+  // without the social term nothing keeps the robot out of the person's way
+  EXPECT_LT(crossing(true, false, 6.5, 1.0).min_person_distance, 0.5);
 }
 
 TEST(Dwa, BaselineKeepsClearOfACrossingPerson) {
@@ -745,12 +762,89 @@ TEST(Dwa, BaselineKeepsClearOfACrossingPerson) {
   EXPECT_LT(without.min_person_distance, 0.5);  // a PC event (DESIGN §6)
 }
 
-TEST(Dwa, ExpertDoesNotFreezeBesideAClosePerson) {
-  // a person standing 0.7 m to the robot's left (inside the 0.8 m clearance): the expert
-  // moves on, without getting closer than now
+namespace {
+// A wall across the room at x = 8 with a 1.6 m door (y 3.2 .. 4.8) on the robot's straight
+// path (y = 4); a person stands at (px, py), beside the door; the robot starts at (2, 4).
+Loop doorway(const DwaConfig& config, double px, double py) {
+  Loop loop;
+  loop.static_map = room(15.0, 8.0);
+  addBox(loop.static_map, 7.9, 0.0, 8.1, 3.2);
+  addBox(loop.static_map, 7.9, 4.8, 8.1, 8.0);
+  loop.world = loop.static_map;
+  loop.dwa_config = config;
+  loop.robot = {2.0, 4.0, 0.0};
+  loop.path = straightPath({2.0, 4.0}, {13.0, 4.0});
+  loop.people = {{px, py, 0.0, 0.0}};
+  loop.run(900);
+  return loop;
+}
+}  // namespace
+
+TEST(Dwa, SocialPatienceGetsPastAPersonStandingInADoorway) {
+  // the expert's social weight (9) makes waiting outside the person's personal space cheaper
+  // than passing them in the door: without patience the robot waits until the episode ends
+  DwaConfig patient = DwaConfig::expert();
+  ASSERT_GT(patient.social_patience, 0.0);
+  DwaConfig impatient = patient;
+  impatient.social_patience = 0.0;
+  for (const auto& [px, py] : std::vector<std::pair<double, double>>{{8.0, 4.5}, {7.4, 4.7}}) {
+    const Loop waits = doorway(impatient, px, py);
+    EXPECT_FALSE(waits.reached) << px << " " << py;
+    EXPECT_GT(waits.min_person_distance, 1.2) << px << " " << py;  // it waits outside PS (DESIGN §6)
+    EXPECT_EQ(waits.relieved_ticks, 0);
+    const Loop passes = doorway(patient, px, py);
+    EXPECT_TRUE(passes.reached) << px << " " << py;
+    EXPECT_GT(passes.relieved_ticks, 0) << px << " " << py;
+    EXPECT_LT(passes.ticks, 500) << px << " " << py;
+    EXPECT_GT(passes.min_person_distance, 0.5) << px << " " << py;  // no personal contact (PC)
+    EXPECT_FALSE(passes.footprint_hit);
+  }
+  // a person the robot can pass politely: the patience never runs out, nothing changes
+  const Loop a = doorway(impatient, 8.8, 4.8), b = doorway(patient, 8.8, 4.8);
+  EXPECT_TRUE(b.reached);
+  EXPECT_EQ(b.relieved_ticks, 0);
+  EXPECT_EQ(a.ticks, b.ticks);
+  EXPECT_DOUBLE_EQ(a.min_person_distance, b.min_person_distance);
+}
+
+TEST(Dwa, SocialPatienceConfigIsValidated) {
+  DwaConfig c;
+  c.social_relief = 1.5;
+  EXPECT_THROW(c.validate(), ConfigError);
+  c.social_relief = -0.1;
+  EXPECT_THROW(c.validate(), ConfigError);
+  c.social_relief = 0.2;
+  c.social_patience = -1.0;
+  EXPECT_THROW(c.validate(), ConfigError);
+  c.social_patience = std::nan("");
+  EXPECT_THROW(c.validate(), ConfigError);
+  c.social_patience = 8.0;
+  EXPECT_NO_THROW(c.validate());
+}
+
+TEST(Dwa, PredictingModeHardClearanceHoldsInACrossing) {
+  // predict_people: each person predicted with constant velocity; a roll-out coming closer
+  // than 0.45 + 0.25 + 0.1 m to a predicted person within person_reject_time is rejected.
+  // Without the social term, that clearance is all that is left.
+  DwaConfig predicting = DwaConfig::expert();
+  predicting.predict_people = true;
+  predicting.person_reject_time = 2.0;
+  predicting.social_weight = 0.0;
+  const Loop loop = crossing(predicting, 6.5, 1.0);
+  EXPECT_LT(loop.min_person_distance, 1.0);
+  EXPECT_GT(loop.min_person_distance, 0.75);
+  EXPECT_TRUE(loop.reached);
+}
+
+TEST(Dwa, PredictingModeDoesNotFreezeBesideAClosePerson) {
+  // a person standing 0.7 m to the robot's left (inside the 0.8 m clearance of the
+  // predicting mode): the robot moves on, without getting closer than now
   const auto map = room(10.0, 10.0);
   LayeredCostmap cm(CostmapConfig{}, map);
-  DwaPlanner dwa(DwaConfig::expert());
+  DwaConfig predicting = DwaConfig::expert();
+  predicting.predict_people = true;
+  predicting.person_reject_time = 2.0;
+  DwaPlanner dwa(predicting);
   const Pose2 robot{3.0, 5.0, 0.0};
   const std::vector<Person> people{{3.0, 5.7, 0.0, 0.0}};
   cm.update(robot, laserOf(robot), castScan(map, laserOf(robot), people), people);

@@ -35,9 +35,10 @@
 // f = forward_point_distance, faded out over the last metre before the goal.
 //
 // Social term (max over people at each pose, analytic Gaussians of the costmap's
-// SocialConfig): in baseline mode (predict_people = false) the people of the costmap's last
-// update at their current positions (the social layer's static snapshot, as in Lu et al.).
-// In the privileged expert mode (predict_people = true) each person is predicted with
+// SocialConfig): with predict_people = false (the baseline, and the expert since session 10)
+// the people of the costmap's last update (the expert: the caller's people) at their current
+// positions (the social layer's static snapshot, as in Lu et al.).
+// In the predicting mode (predict_people = true) each person is predicted with
 // constant velocity and a pose at time t is scored against the people at t; a pose closer
 // than circumscribed_radius + person_radius + person_margin to a predicted person rejects
 // the rollout (if the person is already closer than that, closer than now minus 5 cm) at the
@@ -61,7 +62,12 @@
 // (expert), the same happens when the remaining distance (the active path's arc after the
 // closest point plus the distance to it) has not shrunk by progress_distance for
 // progress_timeout: circling or wedging keeps moving, so the pose watch alone misses it, and
-// the re-plan from the robot also recovers a path the robot has strayed far from. Within goal_tolerance of the path's last point: (0, 0), goal_reached.
+// the re-plan from the robot also recovers a path the robot has strayed far from.
+// Social patience (social_patience > 0, expert): a second watch of the same remaining distance,
+// counted on every call and reset only by progress or a new goal; while it has seen no
+// progress_distance of progress for social_patience, the social term's weight is
+// social_weight * social_relief (Command::social_relieved).
+// Within goal_tolerance of the path's last point: (0, 0), goal_reached.
 //
 // Re-planning (replan = true; what move_base's global planner on the layered costmap does):
 // when the local goal's wavefront cannot reach the robot within the window, or with a
@@ -121,7 +127,7 @@ struct DwaConfig {
   double goal_field_obstacle_factor = 0.0; // ... + this * inflation / 252), capped at x 6
   double goal_field_max_person_speed = 0.3;  // m/s: only people this slow shape G
   double unreachable_penalty = 3.0;      // m added to the straight-line distance where a wavefront does not reach
-  // privileged expert mode
+  // predicting mode (not the shipped expert's: see expert())
   bool predict_people = false;
   double person_radius = 0.25;   // m
   double person_margin = 0.10;   // m
@@ -138,6 +144,12 @@ struct DwaConfig {
   double stuck_angle = 0.35;             // rad: ...and so is turning more than this
   double progress_timeout = 0.0;         // s without getting progress_distance closer to the goal -> re-plan + recovery (0: never)
   double progress_distance = 0.5;        // m along the active path (remaining arc + offset from it)
+  // social patience: after social_patience s without progress_distance of progress (recoveries
+  // included), the roll-outs' social weight is multiplied by social_relief until progress
+  // resumes: polite first, but a person or group that stays in the way does not stop the robot
+  // until its episode runs out (0: never)
+  double social_patience = 0.0;          // s
+  double social_relief = 0.5;            // in [0, 1]
   // local replanning (move_base's global planner on the layered costmap)
   bool replan = true;                    // re-plan around lidar-seen obstacles when blocked or stuck
   double replan_interval = 2.0;          // s (calls x control_period) at least between two re-plans
@@ -147,7 +159,10 @@ struct DwaConfig {
   double path_search_ahead = 8.0;        // m
 
   void validate() const;  // throws ConfigError
-  // The privileged expert: people predicted with constant velocity, 3 s horizon.
+  // The privileged expert (the caller passes it the true people): 3 s horizon, social weight
+  // 9 (1.5x the baseline's) with social patience (8 s, x 0.2), a progress watch, backing up
+  // before turning away. People seen as a snapshot, as by the baseline: the predicting mode
+  // (predict_people) made more personal-space events in the sim (see the README).
   static DwaConfig expert();
 };
 
@@ -165,6 +180,7 @@ struct Command {
   size_t closest_index = 0;       // closest point of the active path
   planning::Point local_goal;     // the lookahead point
   bool replanned = false;         // this call replaced the active path (see DwaPlanner::activePath)
+  bool social_relieved = false;   // the social patience ran out: social weight x social_relief
 };
 
 class DwaPlanner {
@@ -222,6 +238,8 @@ class DwaPlanner {
   int anchor_ticks_ = 0;
   double progress_best_ = 0.0;  // remaining distance when progress was last counted
   int progress_ticks_ = -1;     // calls since it last shrank by progress_distance; -1: unset
+  double patience_best_ = 0.0;  // the same for the social patience (not reset by recoveries)
+  int patience_ticks_ = -1;
   bool bare_ = false;  // poseCollides without the footprint's padding (recovery's last resort)
   Command::Mode running_ = Command::Mode::Normal;  // Rotate or BackUp while one runs
   double running_dir_ = 0.0;
