@@ -667,8 +667,13 @@ def test_outcomes_filter_keeps_successful_episodes_only(bags, tmp_path):
     everything = str(tmp_path / "all.h5")
     reached = str(tmp_path / "reached.h5")
     assert run_cli("--bags", bags["curve"], bags["reach"], "--out", everything).returncode == 0
-    r = run_cli("--bags", bags["curve"], bags["reach"], "--out", reached, "--outcomes", "reached")
+    index = str(tmp_path / "reached_index.json")
+    r = run_cli("--bags", bags["curve"], bags["reach"], "--out", reached, "--outcomes", "reached", "--index", index)
     assert r.returncode == 0, r.stderr
+    # the index says why a failed episode's ticks are gone (not only the tick reasons)
+    rows = json.load(open(index))
+    assert any("episode outcome" in row["dropped"] for row in rows), rows
+    assert all("episode outcome" in row["reason"] for row in rows if row["status"] == "empty"), rows
     with h5py.File(everything) as a, h5py.File(reached) as b:
         outcomes_all = [o.decode() if isinstance(o, bytes) else o for o in a["episodes/outcome"][()]]
         outcomes_kept = [o.decode() if isinstance(o, bytes) else o for o in b["episodes/outcome"][()]]
