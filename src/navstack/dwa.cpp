@@ -100,8 +100,8 @@ void DwaPlanner::reset() {
   last_replan_ = -1000000;
   anchor_set_ = false;
   anchor_ticks_ = 0;
-  progress_ticks_ = -1;
-  patience_ticks_ = -1;
+  progress_.ticks = -1;
+  patience_.ticks = -1;
   running_ = Command::Mode::Normal;
   running_left_ = 0;
 }
@@ -111,8 +111,8 @@ void DwaPlanner::updatePath(const std::vector<planning::Point>& path) {
   for (size_t i = 0; same && i < path.size(); ++i) same = path[i].x == input_[i].x && path[i].y == input_[i].y;
   if (same) return;
   input_ = path;
-  progress_ticks_ = -1;  // a new goal (a re-plan keeps it: its remaining distance is comparable)
-  patience_ticks_ = -1;
+  progress_.ticks = -1;  // a new goal (a re-plan keeps it: its remaining distance is comparable)
+  patience_.ticks = -1;
   setActivePath(path);
 }
 
@@ -515,6 +515,11 @@ bool DwaPlanner::replan(const Pose2& robot, const LayeredCostmap& cm) {
   return false;
 }
 
+double DwaPlanner::remainingDistance(const Pose2& robot, size_t closest) const {
+  const planning::Point& cp = path_[closest];
+  return arc_.back() - arc_[closest] + std::hypot(cp.x - robot.x, cp.y - robot.y);
+}
+
 Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::vector<planning::Point>& global_path,
                             const LayeredCostmap& cm, const std::vector<Person>& people) {
   Command cmd;
@@ -553,15 +558,8 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
   }
   // social patience: counted on every call, a running recovery's too
   if (config_.social_patience > 0.0) {
-    const planning::Point& cp = path_[closest];
-    const double remaining = arc_.back() - arc_[closest] + std::hypot(cp.x - robot.x, cp.y - robot.y);
-    if (patience_ticks_ < 0 || remaining < patience_best_ - config_.progress_distance) {
-      patience_best_ = remaining;
-      patience_ticks_ = 0;
-    } else {
-      ++patience_ticks_;
-    }
-    cmd.social_relieved = patience_ticks_ * config_.control_period >= config_.social_patience;
+    cmd.social_relieved = patience_.update(remainingDistance(robot, closest), config_.progress_distance) *
+                              config_.control_period >= config_.social_patience;
   }
   // a running recovery goes on while its motion stays collision-free
   if (running_left_ > 0) {
@@ -594,19 +592,13 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
   }
   bool no_progress = false;
   if (config_.progress_timeout > 0.0) {
-    const planning::Point& cp = path_[closest];
-    const double remaining = arc_.back() - arc_[closest] + std::hypot(cp.x - robot.x, cp.y - robot.y);
-    if (progress_ticks_ < 0 || remaining < progress_best_ - config_.progress_distance) {
-      progress_best_ = remaining;
-      progress_ticks_ = 0;
-    } else {
-      no_progress = ++progress_ticks_ * config_.control_period >= config_.progress_timeout;
-    }
+    no_progress = progress_.update(remainingDistance(robot, closest), config_.progress_distance) *
+                      config_.control_period >= config_.progress_timeout;
   }
   if (no_progress ||
       (config_.stuck_timeout > 0.0 && anchor_ticks_ * config_.control_period >= config_.stuck_timeout)) {
     anchor_set_ = false;
-    progress_ticks_ = -1;
+    progress_.ticks = -1;
     // a new global path around what the lidar has seen (if allowed), and the recovery motions
     if (replanAllowed() && replan(robot, cm)) {
       cmd.replanned = true;

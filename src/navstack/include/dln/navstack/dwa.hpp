@@ -236,10 +236,23 @@ class DwaPlanner {
   Pose2 anchor_;
   bool anchor_set_ = false;
   int anchor_ticks_ = 0;
-  double progress_best_ = 0.0;  // remaining distance when progress was last counted
-  int progress_ticks_ = -1;     // calls since it last shrank by progress_distance; -1: unset
-  double patience_best_ = 0.0;  // the same for the social patience (not reset by recoveries)
-  int patience_ticks_ = -1;
+  // calls since the remaining distance last shrank by `distance` (ticks -1: unset)
+  struct ProgressWatch {
+    double best = 0.0;  // remaining distance when progress was last counted
+    int ticks = -1;
+    int update(double remaining, double distance) {
+      if (ticks < 0 || remaining < best - distance) {
+        best = remaining;
+        ticks = 0;
+      } else {
+        ++ticks;
+      }
+      return ticks;
+    }
+  };
+  double remainingDistance(const Pose2& robot, size_t closest) const;  // active path's arc after closest + offset
+  ProgressWatch progress_;  // the no-progress recovery's
+  ProgressWatch patience_;  // the social patience's (not reset by recoveries)
   bool bare_ = false;  // poseCollides without the footprint's padding (recovery's last resort)
   Command::Mode running_ = Command::Mode::Normal;  // Rotate or BackUp while one runs
   double running_dir_ = 0.0;
