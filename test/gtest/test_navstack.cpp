@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <functional>
 #include <random>
 #include <string>
 
@@ -167,8 +166,6 @@ struct Loop {
   bool keep_commands = false;
   int replans = 0;
   int relieved_ticks = 0;               // commands with the social patience run out
-  // moves the people one 0.1 s tick (default: constant velocity)
-  std::function<void(std::vector<Person>&)> move_people;
 
   bool footprintHitsWorld() const {
     const double c = std::cos(robot.yaw), s = std::sin(robot.yaw);
@@ -207,13 +204,9 @@ struct Loop {
       robot.y += v * 0.1 * std::sin(robot.yaw + 0.05 * w);
       robot.yaw += w * 0.1;
       relieved_ticks += cmd.social_relieved;
-      if (move_people) {
-        move_people(people);
-      } else {
-        for (Person& p : people) {
-          p.x += p.vx * 0.1;
-          p.y += p.vy * 0.1;
-        }
+      for (Person& p : people) {
+        p.x += p.vx * 0.1;
+        p.y += p.vy * 0.1;
       }
       if (keep_commands) commands.push_back(std::move(cmd));
     }
@@ -721,6 +714,14 @@ Loop crossing(const DwaConfig& config, double when, double dir, double speed = 1
   loop.run(300);
   return loop;
 }
+// The expert of sessions 2-9: people predicted with constant velocity, the hard clearance
+// for the first 2 s.
+DwaConfig predictingExpert() {
+  DwaConfig c = DwaConfig::expert();
+  c.predict_people = true;
+  c.person_reject_time = 2.0;
+  return c;
+}
 Loop crossing(bool expert, bool social, double when, double dir, double speed = 1.2) {
   DwaConfig config = expert ? DwaConfig::expert() : DwaConfig{};
   if (!social) config.social_weight = 0.0;
@@ -826,9 +827,7 @@ TEST(Dwa, PredictingModeHardClearanceHoldsInACrossing) {
   // predict_people: each person predicted with constant velocity; a roll-out coming closer
   // than 0.45 + 0.25 + 0.1 m to a predicted person within person_reject_time is rejected.
   // Without the social term, that clearance is all that is left.
-  DwaConfig predicting = DwaConfig::expert();
-  predicting.predict_people = true;
-  predicting.person_reject_time = 2.0;
+  DwaConfig predicting = predictingExpert();
   predicting.social_weight = 0.0;
   const Loop loop = crossing(predicting, 6.5, 1.0);
   EXPECT_LT(loop.min_person_distance, 1.0);
@@ -841,10 +840,7 @@ TEST(Dwa, PredictingModeDoesNotFreezeBesideAClosePerson) {
   // predicting mode): the robot moves on, without getting closer than now
   const auto map = room(10.0, 10.0);
   LayeredCostmap cm(CostmapConfig{}, map);
-  DwaConfig predicting = DwaConfig::expert();
-  predicting.predict_people = true;
-  predicting.person_reject_time = 2.0;
-  DwaPlanner dwa(predicting);
+  DwaPlanner dwa(predictingExpert());
   const Pose2 robot{3.0, 5.0, 0.0};
   const std::vector<Person> people{{3.0, 5.7, 0.0, 0.0}};
   cm.update(robot, laserOf(robot), castScan(map, laserOf(robot), people), people);
