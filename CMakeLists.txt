@@ -86,7 +86,23 @@ add_library(dln_msgs INTERFACE)
 add_dependencies(dln_msgs dln_messages)
 target_include_directories(dln_msgs INTERFACE ${DLN_MSG_INCLUDE_DIR})
 
+# ---- the robot description: config/robot.yaml compiled into a header ---------------
+# One source of truth for the footprint, radii, limits and goal tolerance: dln.robot
+# validates the file (unknown or missing keys stop the build with one line) and writes
+# dln/robot_description.hpp, which the cores' config defaults use.
+set(DLN_ROBOT_HEADER ${DLN_MSG_INCLUDE_DIR}/dln/robot_description.hpp)
+add_custom_command(OUTPUT ${DLN_ROBOT_HEADER}
+  COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${CMAKE_SOURCE_DIR} DLN_CONFIG_DIR=${CMAKE_SOURCE_DIR}/config
+          ${PYTHON_EXE} -m dln.robot --cpp-header ${DLN_ROBOT_HEADER}
+  DEPENDS ${CMAKE_SOURCE_DIR}/config/robot.yaml ${CMAKE_SOURCE_DIR}/dln/robot.py ${CMAKE_SOURCE_DIR}/dln/params.py
+  COMMENT "robot description from config/robot.yaml" VERBATIM)
+add_custom_target(dln_robot_header ALL DEPENDS ${DLN_ROBOT_HEADER})
+add_library(dln_robot INTERFACE)
+add_dependencies(dln_robot dln_robot_header)
+target_include_directories(dln_robot INTERFACE ${DLN_MSG_INCLUDE_DIR})
+
 # ---- ROS-free cores ----------------------------------------------------------------
+add_subdirectory(src/params)
 add_subdirectory(src/scenario)
 add_subdirectory(src/social_force)
 add_subdirectory(src/sim)

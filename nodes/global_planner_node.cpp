@@ -19,8 +19,11 @@
 #include <optional>
 
 #include "deep_local_nav/PlannerStatus.h"
+#include "dln/params/param_table.hpp"
 #include "dln/planning/global_path.hpp"
+#include "dln/robot_description.hpp"
 #include "ros_conversions.hpp"
+#include "ros_params.hpp"
 
 namespace {
 
@@ -32,7 +35,7 @@ struct Params {
   pl::GlobalPlannerConfig planner;
   pl::SampledPlanConfig sampling;
   double replan_distance = 1.0;    // m from the path before replanning
-  double goal_tolerance = 0.5;     // m (DESIGN §6)
+  double goal_tolerance = dln::robot::kGoalTolerance;  // m (config/robot.yaml)
   double subgoal_lookahead = 2.0;  // m along the path (paper: GC's sub-goal)
   double tf_wait = 0.5;            // wall s to wait for map->odom at an odometry stamp
   std::string map_frame = "map";
@@ -40,23 +43,24 @@ struct Params {
 
 Params readParams(ros::NodeHandle& pnh) {
   Params p;
-  pnh.param("robot_radius", p.cost.robot_radius, p.cost.robot_radius);
-  pnh.param("inflation_band", p.cost.inflation_band, p.cost.inflation_band);
-  pnh.param("cost_scaling", p.cost.cost_scaling, p.cost.cost_scaling);
-  pnh.param("occupied_threshold", p.cost.occupied_threshold, p.cost.occupied_threshold);
-  pnh.param("unknown_is_obstacle", p.cost.unknown_is_obstacle, p.cost.unknown_is_obstacle);
-  pnh.param("neutral_cost", p.planner.dijkstra.neutral_cost, p.planner.dijkstra.neutral_cost);
-  pnh.param("cost_factor", p.planner.dijkstra.cost_factor, p.planner.dijkstra.cost_factor);
-  pnh.param("start_escape_radius", p.planner.start_escape_radius, p.planner.start_escape_radius);
-  pnh.param("num_waypoints", p.sampling.num_points, p.sampling.num_points);
-  pnh.param("waypoint_spacing", p.sampling.min_spacing, p.sampling.min_spacing);
-  pnh.param("replan_distance", p.replan_distance, p.replan_distance);
-  pnh.param("goal_tolerance", p.goal_tolerance, p.goal_tolerance);
-  pnh.param("subgoal_lookahead", p.subgoal_lookahead, p.subgoal_lookahead);
-  pnh.param("tf_wait", p.tf_wait, p.tf_wait);
-  pnh.param("map_frame", p.map_frame, p.map_frame);
-  if (p.sampling.num_points < 1 || !(p.sampling.min_spacing > 0.0) || !(p.replan_distance > 0.0))
-    throw std::runtime_error("~num_waypoints >= 1, ~waypoint_spacing > 0 and ~replan_distance > 0 are required");
+  constexpr double inf = dln::params::ParamTable::kInf;
+  dln::params::ParamTable t;
+  t.add("robot_radius", &p.cost.robot_radius, "m, lethal around obstacles (the circumscribed radius)", 0.0, inf);
+  t.add("inflation_band", &p.cost.inflation_band, "m beyond the radius over which the cost decays", 0.0, inf);
+  t.add("cost_scaling", &p.cost.cost_scaling, "1/m, decay of the inflation cost", 0.0, inf);
+  t.add("occupied_threshold", &p.cost.occupied_threshold, "map value (0-100) counted as an obstacle", 0, 100);
+  t.add("unknown_is_obstacle", &p.cost.unknown_is_obstacle, "unknown cells (-1) are obstacles");
+  t.add("neutral_cost", &p.planner.dijkstra.neutral_cost, "Dijkstra cost of a free step", 0);
+  t.add("cost_factor", &p.planner.dijkstra.cost_factor, "Dijkstra weight of the inflation cost", 0);
+  t.add("start_escape_radius", &p.planner.start_escape_radius, "m searched for a free start cell", 0.0, inf);
+  t.add("num_waypoints", &p.sampling.num_points, "points of the down-sampled plan G", 1);
+  t.add("waypoint_spacing", &p.sampling.min_spacing, "m, G's minimum spacing", 1e-6, inf);
+  t.add("replan_distance", &p.replan_distance, "m from the path before re-planning", 1e-6, inf);
+  t.add("goal_tolerance", &p.goal_tolerance, "m, GOAL_REACHED within this of the goal", 0.0, inf);
+  t.add("subgoal_lookahead", &p.subgoal_lookahead, "m along the path: GC's sub-goal", 0.0, inf);
+  t.add("tf_wait", &p.tf_wait, "wall s to wait for map->odom at an odometry stamp", 0.0, inf);
+  t.add("map_frame", &p.map_frame, "the global frame");
+  dln::nodes::loadNodeParams(pnh, t, "planner.yaml");
   return p;
 }
 

@@ -9,6 +9,8 @@
 
 #include "dln/navstack/costmap.hpp"
 #include "dln/navstack/dwa.hpp"
+#include "dln/params/param_table.hpp"
+#include "ros_params.hpp"
 
 namespace dln::nodes {
 
@@ -25,57 +27,72 @@ struct NavstackParams {
   const navstack::DwaConfig& dwaFor(const std::string& m) const { return m == "expert" ? expert : baseline; }
 };
 
-inline void readDwa(ros::NodeHandle& nh, navstack::DwaConfig* c) {
-  nh.param("sim_time", c->sim_time, c->sim_time);
-  nh.param("v_samples", c->v_samples, c->v_samples);
-  nh.param("w_samples", c->w_samples, c->w_samples);
-  nh.param("path_weight", c->path_weight, c->path_weight);
-  nh.param("goal_weight", c->goal_weight, c->goal_weight);
-  nh.param("obstacle_weight", c->obstacle_weight, c->obstacle_weight);
-  nh.param("social_weight", c->social_weight, c->social_weight);
-  nh.param("speed_weight", c->speed_weight, c->speed_weight);
-  nh.param("lookahead", c->lookahead, c->lookahead);
-  nh.param("goal_tolerance", c->goal_tolerance, c->goal_tolerance);
-  nh.param("max_v", c->max_v, c->max_v);
-  nh.param("max_w", c->max_w, c->max_w);
-  nh.param("person_reject_time", c->person_reject_time, c->person_reject_time);
-  nh.param("person_radius", c->person_radius, c->person_radius);
-  nh.param("person_margin", c->person_margin, c->person_margin);
-  nh.param("predict_people", c->predict_people, c->predict_people);
-  nh.param("progress_timeout", c->progress_timeout, c->progress_timeout);
-  nh.param("social_patience", c->social_patience, c->social_patience);
-  nh.param("social_relief", c->social_relief, c->social_relief);
-  c->validate();
+// The DWA parameters a parameter file or ROS parameter may set, under `prefix` ("baseline/",
+// "expert/").
+inline void addDwaParams(params::ParamTable& t, const std::string& prefix, navstack::DwaConfig* c) {
+  constexpr double inf = params::ParamTable::kInf;
+  auto n = [&](const char* name) { return prefix + name; };
+  t.add(n("sim_time"), &c->sim_time, "s, roll-out horizon", 1e-6, inf);
+  t.add(n("v_samples"), &c->v_samples, "linear velocity samples", 1);
+  t.add(n("w_samples"), &c->w_samples, "angular velocity samples", 1);
+  t.add(n("path_weight"), &c->path_weight, "1/m, distance to the path", 0.0, inf);
+  t.add(n("goal_weight"), &c->goal_weight, "1/m, cost-to-go to the local goal", 0.0, inf);
+  t.add(n("obstacle_weight"), &c->obstacle_weight, "x inflation cost / 252", 0.0, inf);
+  t.add(n("social_weight"), &c->social_weight, "1/s, proxemic cost", 0.0, inf);
+  t.add(n("speed_weight"), &c->speed_weight, "x (max_v - v) / max_v", 0.0, inf);
+  t.add(n("lookahead"), &c->lookahead, "m along the path: the local goal", 1e-6, inf);
+  t.add(n("goal_tolerance"), &c->goal_tolerance, "m: stop this close to the path's end", 1e-6, inf);
+  t.add(n("max_v"), &c->max_v, "m/s, sampled linear speed limit (<= the robot's)", 0.0, inf);
+  t.add(n("max_w"), &c->max_w, "rad/s, sampled angular speed limit", 0.0, inf);
+  t.add(n("person_reject_time"), &c->person_reject_time, "s, predicting mode: hard clearance horizon", 0.0, inf);
+  t.add(n("person_radius"), &c->person_radius, "m, predicting mode", 0.0, inf);
+  t.add(n("person_margin"), &c->person_margin, "m, predicting mode", 0.0, inf);
+  t.add(n("predict_people"), &c->predict_people, "constant-velocity prediction of people");
+  t.add(n("progress_timeout"), &c->progress_timeout, "s without progress -> re-plan + recovery (0: never)", 0.0, inf);
+  t.add(n("social_patience"), &c->social_patience, "s without progress before the social relief (0: never)", 0.0, inf);
+  t.add(n("social_relief"), &c->social_relief, "social weight factor once patience runs out", 0.0, 1.0);
 }
 
+inline params::ParamTable navstackParamTable(NavstackParams& p) {
+  params::ParamTable t;
+  constexpr double inf = params::ParamTable::kInf;
+  t.add("mode", &p.mode, "baseline (Nav. Stack) or expert (privileged)", {"baseline", "expert"});
+  t.add("exact_sync", &p.exact_sync, "wait for every input of a tick's stamp (default: /use_sim_time)");
+  t.add("tf_wait", &p.tf_wait, "wall s to wait for map->odom at a stamp", 0.0, inf);
+  t.add("costmap_publish_every", &p.costmap_publish_every, "ticks between navstack/costmap messages (0: never)", 0);
+  t.add("map_frame", &p.map_frame, "the global frame");
+  auto& c = p.costmap;
+  t.addDoubleSetter("costmap/window_size", [&c](double v) { c.window_width = c.window_height = v; }, c.window_width,
+                    "m, side of the rolling window", 1e-6, inf);
+  t.add("costmap/obstacle_range", &c.obstacle_range, "m, lidar hits beyond this are not marked", 0.0, inf);
+  t.add("costmap/raytrace_range", &c.raytrace_range, "m, free space is cleared up to this", 0.0, inf);
+  t.add("costmap/lethal_radius", &c.lethal_radius, "m, lethal around an obstacle", 0.0, inf);
+  t.add("costmap/inflation_radius", &c.inflation_radius, "m, inflated around an obstacle", 0.0, inf);
+  t.add("costmap/cost_scaling", &c.cost_scaling, "1/m, decay of the inflation cost", 0.0, inf);
+  t.add("social/amplitude", &c.social.amplitude, "peak proxemic cost", 0.0, inf);
+  t.add("social/sigma_side", &c.social.sigma_side, "m", 1e-6, inf);
+  t.add("social/sigma_rear", &c.social.sigma_rear, "m", 1e-6, inf);
+  t.add("social/sigma_front", &c.social.sigma_front, "m", 1e-6, inf);
+  t.add("social/velocity_factor", &c.social.velocity_factor, "s, front stretch per m/s", 0.0, inf);
+  addDwaParams(t, "baseline/", &p.baseline);
+  addDwaParams(t, "expert/", &p.expert);
+  return t;
+}
+
+// config/navstack.yaml (node, costmap, social layer), navstack_baseline.yaml and
+// navstack_expert.yaml (the two DWA settings), then the private ROS parameters.
 inline NavstackParams readNavstackParams(ros::NodeHandle& pnh) {
   NavstackParams p;
-  pnh.param("mode", p.mode, p.mode);
-  if (p.mode != "baseline" && p.mode != "expert") throw std::runtime_error("~mode must be baseline or expert");
   bool sim_time = false;
   ros::param::param("/use_sim_time", sim_time, false);
   p.exact_sync = sim_time;
-  pnh.param("exact_sync", p.exact_sync, p.exact_sync);
-  pnh.param("tf_wait", p.tf_wait, p.tf_wait);
-  pnh.param("costmap_publish_every", p.costmap_publish_every, p.costmap_publish_every);
-  pnh.param("map_frame", p.map_frame, p.map_frame);
-  auto& c = p.costmap;
-  pnh.param("costmap/window_size", c.window_width, c.window_width);
-  c.window_height = c.window_width;
-  pnh.param("costmap/obstacle_range", c.obstacle_range, c.obstacle_range);
-  pnh.param("costmap/raytrace_range", c.raytrace_range, c.raytrace_range);
-  pnh.param("costmap/lethal_radius", c.lethal_radius, c.lethal_radius);
-  pnh.param("costmap/inflation_radius", c.inflation_radius, c.inflation_radius);
-  pnh.param("costmap/cost_scaling", c.cost_scaling, c.cost_scaling);
-  pnh.param("social/amplitude", c.social.amplitude, c.social.amplitude);
-  pnh.param("social/sigma_side", c.social.sigma_side, c.social.sigma_side);
-  pnh.param("social/sigma_rear", c.social.sigma_rear, c.social.sigma_rear);
-  pnh.param("social/sigma_front", c.social.sigma_front, c.social.sigma_front);
-  pnh.param("social/velocity_factor", c.social.velocity_factor, c.social.velocity_factor);
-  c.validate();
-  ros::NodeHandle base(pnh, "baseline"), exp(pnh, "expert");
-  readDwa(base, &p.baseline);
-  readDwa(exp, &p.expert);
+  params::ParamTable table = navstackParamTable(p);
+  loadNodeParams(pnh, table, {ParamFile{"params_file", "navstack.yaml", ""},
+                              ParamFile{"baseline_file", "navstack_baseline.yaml", "baseline/"},
+                              ParamFile{"expert_file", "navstack_expert.yaml", "expert/"}});
+  p.costmap.validate();
+  p.baseline.validate();
+  p.expert.validate();
   return p;
 }
 

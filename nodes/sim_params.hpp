@@ -10,8 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "dln/params/param_table.hpp"
+#include "dln/robot_description.hpp"
 #include "dln/scenario/scenario.hpp"
 #include "dln/sim/config.hpp"
+#include "ros_params.hpp"
 
 namespace dln::nodes {
 
@@ -30,7 +33,7 @@ struct SimNodeParams {
   // until sim/load_scenario starts the next episode.
   std::string on_episode_end = "continue";
   bool start_paused = false;           // do not tick before the first sim/load_scenario
-  double goal_tolerance = 0.5;         // m, DESIGN §6
+  double goal_tolerance = robot::kGoalTolerance;  // m, config/robot.yaml (docs/metrics.md)
   double clock_start = 1.0;            // s, ROS time of the first tick (0 means "unset" to ROS)
   std::string map_frame = "map", odom_frame = "odom", base_frame = "base_link", laser_frame = "laser";
   sim::SimConfig sim;
@@ -45,51 +48,58 @@ inline std::vector<std::string> splitPaths(const std::string& s) {
   return out;
 }
 
+// Every parameter of sim_node, declared once (config/sim.yaml sets the deployed values; the
+// robot's geometry and limits default to config/robot.yaml).
+inline params::ParamTable simParamTable(SimNodeParams& p, std::string& map_dirs) {
+  params::ParamTable t;
+  constexpr double inf = params::ParamTable::kInf;
+  t.add("scenario", &p.scenario_path, "path to the scenario YAML (required)");
+  t.add("map_dirs", &map_dirs, "colon-separated folders searched for the scenario's map (default $DLN_MAP_DIR)");
+  t.add("lockstep", &p.lockstep, "tick only after the controller's cmd_vel");
+  t.add("lockstep_timeout", &p.lockstep_timeout, "wall s to wait for cmd_vel before a missed deadline", 1e-6, inf);
+  t.add("wait_for_controller", &p.wait_for_controller, "lockstep: no tick before a cmd_vel publisher exists");
+  t.add("controller_settle_time", &p.controller_settle_time, "wall s after the controller appears", 0.0, inf);
+  t.add("min_state_subscribers", &p.min_state_subscribers, "lockstep: also wait for this many subscribers", 0);
+  t.add("rate_factor", &p.rate_factor, "free-running: sim seconds per wall second", 1e-6, inf);
+  t.add("tracking_radius", &p.tracking_radius, "m, people within it are published on tracked_persons", 0.0, inf);
+  t.add("clock_start", &p.clock_start, "s, ROS time of the first tick (0 means unset to ROS)", 0.0, inf);
+  t.add("on_episode_end", &p.on_episode_end, "what an episode's end does", {"continue", "exit", "pause"});
+  t.add("start_paused", &p.start_paused, "no tick before the first sim/load_scenario");
+  t.add("goal_tolerance", &p.goal_tolerance, "m, an episode is reached within this of the goal", 0.0, inf);
+  t.add("map_frame", &p.map_frame, "frame of the map and sim/state");
+  t.add("odom_frame", &p.odom_frame, "odometry frame");
+  t.add("base_frame", &p.base_frame, "the robot's base frame");
+  t.add("laser_frame", &p.laser_frame, "the lidar's frame");
+  auto& s = p.sim;
+  t.add("control_period", &s.control_period, "s, one tick", 1e-6, inf);
+  t.add("physics_dt", &s.physics_dt, "s, ODE step (<= control_period)", 1e-6, inf);
+  t.add("lidar/beams", &s.lidar.beams, "beams per scan", 1);
+  t.add("lidar/fov", &s.lidar.fov, "rad, field of view", 1e-6, inf);
+  t.add("lidar/range_min", &s.lidar.range_min, "m", 0.0, inf);
+  t.add("lidar/range_max", &s.lidar.range_max, "m", 0.0, inf);
+  t.add("lidar/noise_stddev", &s.lidar.noise_stddev, "m, Gaussian noise per valid range", 0.0, inf);
+  t.add("lidar/dropout_probability", &s.lidar.dropout_probability, "probability of a NaN beam", 0.0, 1.0);
+  t.add("odom/linear_noise_stddev", &s.odometry.linear_noise_stddev, "m/s", 0.0, inf);
+  t.add("odom/angular_noise_stddev", &s.odometry.angular_noise_stddev, "rad/s", 0.0, inf);
+  t.add("robot/max_linear_speed", &s.robot.max_linear_speed, "m/s, |v| clamp", 0.0, inf);
+  t.add("robot/max_angular_speed", &s.robot.max_angular_speed, "rad/s, |w| clamp", 0.0, inf);
+  t.add("robot/max_linear_accel", &s.robot.max_linear_accel, "m/s^2", 0.0, inf);
+  t.add("robot/max_angular_accel", &s.robot.max_angular_accel, "rad/s^2", 0.0, inf);
+  return t;
+}
+
 inline SimNodeParams readSimNodeParams(ros::NodeHandle& pnh) {
   SimNodeParams p;
-  if (!pnh.getParam("scenario", p.scenario_path) || p.scenario_path.empty())
-    throw std::runtime_error("parameter ~scenario (path to a scenario YAML) is required");
-  std::string map_dirs;
   const char* env_dirs = std::getenv("DLN_MAP_DIR");
-  pnh.param<std::string>("map_dirs", map_dirs, env_dirs ? env_dirs : "");
+  std::string map_dirs = env_dirs ? env_dirs : "";
+  params::ParamTable table = simParamTable(p, map_dirs);
+  loadNodeParams(pnh, table, "sim.yaml");
+  if (p.scenario_path.empty()) throw std::runtime_error("parameter ~scenario (path to a scenario YAML) is required");
   p.map_dirs = splitPaths(map_dirs);
-  pnh.param("lockstep", p.lockstep, p.lockstep);
-  pnh.param("lockstep_timeout", p.lockstep_timeout, p.lockstep_timeout);
-  pnh.param("wait_for_controller", p.wait_for_controller, p.wait_for_controller);
-  pnh.param("controller_settle_time", p.controller_settle_time, p.controller_settle_time);
-  pnh.param("min_state_subscribers", p.min_state_subscribers, p.min_state_subscribers);
-  pnh.param("rate_factor", p.rate_factor, p.rate_factor);
-  pnh.param("tracking_radius", p.tracking_radius, p.tracking_radius);
-  pnh.param("clock_start", p.clock_start, p.clock_start);
-  pnh.param("on_episode_end", p.on_episode_end, p.on_episode_end);
-  pnh.param("start_paused", p.start_paused, p.start_paused);
-  pnh.param("goal_tolerance", p.goal_tolerance, p.goal_tolerance);
-  pnh.param("map_frame", p.map_frame, p.map_frame);
-  pnh.param("odom_frame", p.odom_frame, p.odom_frame);
-  pnh.param("base_frame", p.base_frame, p.base_frame);
-  pnh.param("laser_frame", p.laser_frame, p.laser_frame);
   auto& s = p.sim;
-  pnh.param("control_period", s.control_period, s.control_period);
-  pnh.param("physics_dt", s.physics_dt, s.physics_dt);
-  pnh.param("lidar/beams", s.lidar.beams, s.lidar.beams);
-  pnh.param("lidar/fov", s.lidar.fov, s.lidar.fov);
-  pnh.param("lidar/range_min", s.lidar.range_min, s.lidar.range_min);
-  pnh.param("lidar/range_max", s.lidar.range_max, s.lidar.range_max);
-  pnh.param("lidar/noise_stddev", s.lidar.noise_stddev, s.lidar.noise_stddev);
-  pnh.param("lidar/dropout_probability", s.lidar.dropout_probability, s.lidar.dropout_probability);
-  pnh.param("odom/linear_noise_stddev", s.odometry.linear_noise_stddev, s.odometry.linear_noise_stddev);
-  pnh.param("odom/angular_noise_stddev", s.odometry.angular_noise_stddev, s.odometry.angular_noise_stddev);
-  pnh.param("robot/max_linear_speed", s.robot.max_linear_speed, s.robot.max_linear_speed);
-  pnh.param("robot/max_angular_speed", s.robot.max_angular_speed, s.robot.max_angular_speed);
-  pnh.param("robot/max_linear_accel", s.robot.max_linear_accel, s.robot.max_linear_accel);
-  pnh.param("robot/max_angular_accel", s.robot.max_angular_accel, s.robot.max_angular_accel);
   auto require = [](bool ok, const char* what) {
     if (!ok) throw std::runtime_error(std::string("bad parameter: ") + what);
   };
-  require(p.lockstep_timeout > 0.0, "~lockstep_timeout must be > 0");
-  require(p.on_episode_end == "continue" || p.on_episode_end == "exit" || p.on_episode_end == "pause",
-          "~on_episode_end must be continue, exit or pause");
-  require(p.rate_factor > 0.0, "~rate_factor must be > 0");
   require(s.control_period > 0.0 && s.physics_dt > 0.0 && s.physics_dt <= s.control_period,
           "~physics_dt and ~control_period must be > 0 with physics_dt <= control_period");
   require(s.lidar.beams >= 1 && s.lidar.fov > 0.0 && s.lidar.range_max > s.lidar.range_min,

@@ -22,8 +22,9 @@ from roslaunchless import REPO  # noqa: E402
 import referee  # noqa: E402
 
 SUITES = ["E4", "E5", "E6", "E7"]
-METHODS = ["navstack", "gc", "tc", "proposed"]
-TITLES = {"navstack": "Nav. Stack", "gc": "GC", "tc": "TC", "proposed": "Proposed"}
+METHODS = ["navstack", "expert", "gc", "tc", "proposed"]
+CLASSICAL = ("navstack", "expert")  # navstack_node's two modes; the others are learned policies
+TITLES = {"navstack": "Nav. Stack", "expert": "Expert", "gc": "GC", "tc": "TC", "proposed": "Proposed"}
 FIELDS = ["method", "suite", "name", "scenario", "bag", "wall_s", "error"] + referee.EPISODE_FIELDS
 SUMMARY = ["method", "suite", "episodes", "running_time_min", "distance_m", "linear_vel_mps", "rg_pct", "failures",
            "c", "pc", "ps"]
@@ -66,8 +67,8 @@ def scenario_tasks(args, out):
 def run_group(method, map_name, tasks, args, out, writer, index, bar):
     """Runs `tasks` (dicts) of one method on one map with args.workers workers; an episode
     that errs is retried once, then recorded with its error."""
-    extra = ["--controller", "navstack" if method == "navstack" else method, "--map", map_name]
-    if args.models and method != "navstack":
+    extra = ["--controller", "navstack" if method in CLASSICAL else method, "--map", map_name]
+    if args.models and method not in CLASSICAL:
         extra += ["--model-dir", os.path.join(os.path.abspath(args.models), method)]
     retried = set()
 
@@ -199,7 +200,9 @@ def plots(rows, summary, out, suites, methods):
 def main(argv=None):
     p = argparse.ArgumentParser(prog="scripts/evaluate", description=__doc__.splitlines()[0])
     p.add_argument("--suites", default=",".join(SUITES))
-    p.add_argument("--methods", default=",".join(METHODS))
+    p.add_argument("--methods", default=",".join(m for m in METHODS if m != "expert"),
+                   help="comma-separated, of " + ", ".join(METHODS) + " (default: the paper's four; expert: the "
+                   "privileged demonstrator)")
     p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
     p.add_argument("--out", default=os.path.join(REPO, "results", "evaluation"))
     p.add_argument("--scenario-dir", default=None, help="run every *.yaml of this folder instead of the suites")
@@ -221,7 +224,7 @@ def main(argv=None):
         sys.path.insert(0, REPO)
         from models import policy as P
         for m in methods:
-            if m != "navstack":
+            if m not in CLASSICAL:
                 try:
                     P.read_card(os.path.join(args.models, m))
                 except P.ModelError as e:

@@ -2,7 +2,7 @@
 add_library(planning STATIC cost_grid.cpp dijkstra.cpp global_path.cpp)
 target_include_directories(planning PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(planning PRIVATE ${DLN_WARNINGS})
-target_link_libraries(planning PRIVATE opencv_imgproc opencv_core)
+target_link_libraries(planning PUBLIC dln_robot PRIVATE opencv_imgproc opencv_core)
 set_target_properties(planning PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(bench_planner tools/bench_planner.cpp)

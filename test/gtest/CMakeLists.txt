@@ -1,9 +1,10 @@
-# One gtest executable per core library: test_<lib>.cpp links <lib>.
+# One gtest executable per core library: test_<lib>.cpp links <lib>. The list is explicit:
+# a test file that is renamed or missing stops the configure step instead of disappearing.
 include(GoogleTest)
 function(dln_gtest test_name)
   set(src ${CMAKE_CURRENT_SOURCE_DIR}/${test_name}.cpp)
   if(NOT EXISTS ${src})
-    return()
+    message(FATAL_ERROR "test/gtest/${test_name}.cpp is listed in test/gtest/CMakeLists.txt but missing")
   endif()
   add_executable(${test_name} ${src})
   target_compile_options(${test_name} PRIVATE ${DLN_WARNINGS})
@@ -19,3 +20,4 @@ dln_gtest(test_planning planning scenario)
 dln_gtest(test_navstack navstack scenario)
 dln_gtest(test_policy_kernels policy_kernels)
 dln_gtest(test_recording recording)
+dln_gtest(test_params params dln_robot)

@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "dln/navstack/social.hpp"
+#include "dln/robot_description.hpp"
 #include "dln/navstack/types.hpp"
 #include "dln/planning/cost_grid.hpp"
 
@@ -52,7 +53,7 @@ struct CostmapConfig {
   Footprint footprint;           // for footprint clearing
   double people_clearing_radius = 0.45;  // m: trails of tracked people are cleared (0: off)
   // inflation layer
-  double lethal_radius = 0.45;     // m: cells closer than this to an obstacle are lethal (circumscribed radius)
+  double lethal_radius = robot::kCircumscribedRadius;  // m: cells closer than this to an obstacle are lethal
   double inflation_radius = 1.0;   // m: cost decays to here, 0 beyond
   double cost_scaling = 5.0;       // 1/m: 252 exp(-cost_scaling (d - lethal_radius)) in the band
   // social layer

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "dln/robot_description.hpp"
+
 namespace dln::navstack {
 
 struct Pose2 {
@@ -34,8 +36,8 @@ struct LaserScan {
 
 // The robot's rectangular footprint, centred on base_link, x forward.
 struct Footprint {
-  double length = 0.70;  // m, along x
-  double width = 0.56;   // m, along y
+  double length = robot::kFootprintLength;  // m, along x (config/robot.yaml)
+  double width = robot::kFootprintWidth;    // m, along y
   double padding = 0.04; // m added on every side for collision checks (covers the grid's discretisation)
 };
 

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "dln/robot_description.hpp"
+
 namespace dln::planning {
 
 struct Cell {
@@ -31,7 +33,7 @@ struct OccupancyGrid {
 };
 
 struct CostGridConfig {
-  double robot_radius = 0.45;        // m: cells closer than this to an obstacle are lethal (circumscribed radius)
+  double robot_radius = robot::kCircumscribedRadius;  // m: cells closer than this to an obstacle are lethal
   double inflation_band = 1.0;       // m beyond the radius over which the cost decays to 0
   double cost_scaling = 3.0;         // 1/m: cost = 252 * exp(-cost_scaling * (d - robot_radius)) in the band
   int occupied_threshold = 65;       // occupancy >= this is an obstacle (map_server's occupied_thresh)

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 
+#include "dln/robot_description.hpp"
 #include "dln/social_force/social_force.hpp"
 
 namespace dln::sim {
@@ -12,20 +13,21 @@ namespace dln::sim {
 // force at floor level, limited to traction_coefficient * weight, so that contacts can
 // stop, push and tip the robot like a real base.
 struct RobotConfig {
-  double length = 0.70;               // m, footprint along x (base_link x forward)
-  double width = 0.56;                // m, footprint along y
-  double height = 1.20;               // m, body box height
+  // Geometry and limits: config/robot.yaml (dln/robot_description.hpp).
+  double length = robot::kFootprintLength;  // m, footprint along x (base_link x forward)
+  double width = robot::kFootprintWidth;    // m, footprint along y
+  double height = robot::kHeight;           // m, body box height
   double mass = 65.0;                 // kg
   double com_height = 0.55;           // m, centre of mass above the floor
-  double max_linear_speed = 0.6;      // m/s, |v| clamp (DESIGN §1)
-  double max_angular_speed = 1.2;     // rad/s, |w| clamp (DESIGN §1)
-  double max_linear_accel = 1.0;      // m/s^2, ramp of the velocity reference
-  double max_angular_accel = 2.5;     // rad/s^2
+  double max_linear_speed = robot::kMaxLinearSpeed;    // m/s, |v| clamp
+  double max_angular_speed = robot::kMaxAngularSpeed;  // rad/s, |w| clamp
+  double max_linear_accel = robot::kMaxLinearAccel;    // m/s^2, ramp of the velocity reference
+  double max_angular_accel = robot::kMaxAngularAccel;  // rad/s^2
   double traction_coefficient = 0.8;  // max wheel grip force / weight (rubber wheels on a hard floor)
   double max_drive_force = 200.0;     // N, motors' force limit along the heading (~3 m/s^2 at 65 kg)
   double tip_threshold = 0.5236;      // rad (30 deg): |roll| or |pitch| beyond this is a tip-over
-  double laser_x = 0.25;              // m, lidar position in base_link (forward-facing, front of the base)
-  double laser_z = 0.30;              // m, lidar scan plane height above the floor
+  double laser_x = robot::kLaserX;    // m, lidar position in base_link (forward-facing, front of the base)
+  double laser_z = robot::kLaserZ;    // m, lidar scan plane height above the floor
   double contact_friction = 0.4;      // Coulomb mu of the body against walls and obstacles
   double person_friction = 0.0;       // mu against people (clothes slide over the shell)
   // Circumscribed radius of the footprint, m.

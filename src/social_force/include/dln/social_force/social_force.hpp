@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "dln/robot_description.hpp"
+
 namespace dln::social_force {
 
 struct Vec2 {
@@ -56,7 +58,7 @@ struct Params {
   // person_radius, so people keep clear of the larger robot (own choice, not from the literature).
   double robot_repulsion_strength = 4.0;   // m^2/s^2
   double robot_repulsion_range = 0.6;      // m
-  double robot_radius = 0.45;           // m, circumscribed radius of the robot
+  double robot_radius = robot::kCircumscribedRadius;  // m, circumscribed radius of the robot
   // --- body contact (H00): k * overlap / mass, pushing overlapping bodies apart
   double body_contact_stiffness = 1.2e5;  // kg/s^2, k (H00)
   double person_mass = 80.0;            // kg, m (H00)

@@ -1,0 +1,13 @@
+# The Nav. Stack baseline's DWA (keys are navstack_node's ~baseline/NAME). Keys not listed
+# keep DwaConfig's defaults (src/navstack/include/dln/navstack/dwa.hpp).
+sim_time: 2.0                 # s
+v_samples: 8
+w_samples: 21
+path_weight: 0.6
+goal_weight: 1.0
+obstacle_weight: 0.4
+social_weight: 6.0
+speed_weight: 0.3
+lookahead: 3.0                # m
+goal_tolerance: 0.3           # m: stops this close to the path's end (reached: 0.5 m, robot.yaml)
+# max_v / max_w default to config/robot.yaml's speed limits.

@@ -1,0 +1,9 @@
+# The privileged expert's DWA (keys are navstack_node's ~expert/NAME), over
+# DwaConfig::expert(): the true people, a 3 s horizon, social weight 9 with social patience.
+sim_time: 3.0                 # s
+social_weight: 9.0
+social_patience: 8.0          # s without progress before the social relief
+social_relief: 0.2
+progress_timeout: 15.0        # s without progress -> re-plan + recovery
+predict_people: false
+# max_v / max_w default to config/robot.yaml's speed limits.
