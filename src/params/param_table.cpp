@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -56,6 +57,21 @@ std::string describeNode(const YAML::Node& n) {
     case YAML::NodeType::Scalar: return (n.Tag() == "!" ? "the string '" : "'") + n.Scalar() + "'";
     default: return "nothing";
   }
+}
+
+size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
 }
 
 }  // namespace
@@ -136,18 +152,26 @@ void ParamTable::fail(const std::string& source, const std::string& name, const 
 const ParamTable::Entry& ParamTable::entry(const std::string& source, const std::string& name) const {
   auto it = entries_.find(name);
   if (it == entries_.end()) {
-    // Name the closest allowed keys: those sharing the part before the last '/'.
+    std::string best;
+    size_t best_distance = 3;  // suggest a name at most 2 edits away
+    for (const auto& kv : entries_) {
+      const size_t d = editDistance(name, kv.first);
+      if (d < best_distance) best_distance = d, best = kv.first;
+    }
+    if (!best.empty()) fail(source, name, "unknown parameter (did you mean " + best + "?)");
+    // Else name the allowed keys of the same group (the part before the last '/').
     const auto slash = name.rfind('/');
     const std::string group = slash == std::string::npos ? "" : name.substr(0, slash + 1);
     std::string allowed;
     int n = 0;
     for (const auto& kv : entries_) {
-      if (kv.first.compare(0, group.size(), group) != 0) continue;
-      if (n++ == 8) {
+      const std::string& k = kv.first;
+      if (k.compare(0, group.size(), group) != 0 || k.find('/', group.size()) != std::string::npos) continue;
+      if (n++ == 10) {
         allowed += ", ...";
         break;
       }
-      allowed += (allowed.empty() ? "" : ", ") + kv.first;
+      allowed += (allowed.empty() ? "" : ", ") + k;
     }
     fail(source, name, "unknown parameter" + (allowed.empty() ? std::string() : " (allowed: " + allowed + ")"));
   }

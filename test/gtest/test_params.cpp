@@ -69,9 +69,10 @@ TEST(ParamTable, UnknownNameNamesFileKeyAndNeighbours) {
   Fields f;
   ParamTable t = table(f);
   const std::string e = errorOf([&] { t.loadYamlText("group:\n  sped: 1.0\n", "cfg/sim.yaml"); });
-  EXPECT_NE(e.find("cfg/sim.yaml: group/sped: unknown parameter"), std::string::npos) << e;
-  EXPECT_NE(e.find("group/speed"), std::string::npos) << e;
+  EXPECT_NE(e.find("cfg/sim.yaml: group/sped: unknown parameter (did you mean group/speed?)"), std::string::npos) << e;
   EXPECT_EQ(e.find('\n'), std::string::npos);
+  const std::string far = errorOf([&] { t.setBool("n ~", "colour", true); });
+  EXPECT_NE(far.find("n ~: colour: unknown parameter (allowed: count, flag, mode, window)"), std::string::npos) << far;
 }
 
 TEST(ParamTable, WrongTypesAreRefused) {

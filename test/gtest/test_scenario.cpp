@@ -361,9 +361,9 @@ TEST(ScenarioParse, Defaults) {
 }
 
 TEST(ScenarioParse, DocumentedExampleParses) {
-  // The example in worlds/SCENARIO.md stays valid.
-  std::ifstream in(std::string(DLN_SOURCE_DIR) + "/worlds/SCENARIO.md");
-  ASSERT_TRUE(in) << "worlds/SCENARIO.md";
+  // The example in docs/scenarios.md stays valid.
+  std::ifstream in(std::string(DLN_SOURCE_DIR) + "/docs/scenarios.md");
+  ASSERT_TRUE(in) << "docs/scenarios.md";
   std::string line;
   std::string yaml;
   bool in_example = false;
