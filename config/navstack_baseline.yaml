@@ -10,4 +10,4 @@ social_weight: 6.0
 speed_weight: 0.3
 lookahead: 3.0                # m
 goal_tolerance: 0.3           # m: stops this close to the path's end (reached: 0.5 m, robot.yaml)
-# max_v / max_w default to config/robot.yaml's speed limits.
+# max_linear_speed / max_angular_speed default to config/robot.yaml's speed limits.

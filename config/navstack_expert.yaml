@@ -6,4 +6,4 @@ social_patience: 8.0          # s without progress before the social relief
 social_relief: 0.2
 progress_timeout: 15.0        # s without progress -> re-plan + recovery
 predict_people: false
-# max_v / max_w default to config/robot.yaml's speed limits.
+# max_linear_speed / max_angular_speed default to config/robot.yaml's speed limits.
