@@ -2,8 +2,8 @@
 
 Runs the test scenarios of E4 (100), E5 (100), E6 (50) and E7 (50) for navstack, gc, tc and
 proposed through the whole ROS stack in lockstep, with parallel workers that each own a ROS
-master and nodes (scripts/lib/episode_worker.py); one worker set per (method, map). Every
-episode's bag is scored by the referee (scripts/lib/referee.py) into OUT/episodes.csv
+master and nodes (dln/ros/episode_worker.py); one worker set per (method, map). Every
+episode's bag is scored by the referee (dln/evaluation/referee.py) into OUT/episodes.csv
 (resumable: finished (method, scenario) pairs are skipped). At the end it writes
 OUT/summary.csv (method, suite, episodes, running_time_min, distance_m, linear_vel_mps,
 rg_pct, failures, c, pc, ps), OUT/table.md laid out like Table II, bar plots per metric
@@ -16,10 +16,9 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from worker_pool import WorkerProc, read_index, run_tasks  # noqa: E402
-from roslaunchless import REPO  # noqa: E402
-import referee  # noqa: E402
+from dln import REPO
+from dln.evaluation import referee
+from dln.ros.worker_pool import WorkerProc, read_index, run_tasks
 
 SUITES = ["E4", "E5", "E6", "E7"]
 METHODS = ["navstack", "expert", "gc", "tc", "proposed"]
@@ -33,8 +32,7 @@ SUMMARY = ["method", "suite", "episodes", "running_time_min", "distance_m", "lin
 def scenario_tasks(args, out):
     """(suite, name, path, map) of every scenario to run."""
     import yaml
-    sys.path.insert(0, REPO)
-    from worlds import generator
+    from dln.worlds import generator
     tasks = []
     if args.scenario_dir:
         files = sorted(f for f in os.listdir(args.scenario_dir) if f.endswith(".yaml"))
@@ -118,7 +116,7 @@ def write_comparison(summary, out):
     """comparison.md: each of our cells beside the paper's (Table II), "ours / paper". A suite
     run with fewer episodes than the paper's (--limit) is marked, since the sums (running
     time, distance, events) then cannot be compared."""
-    import paper_table2
+    from dln.evaluation import paper_table2
     lines = ["| Env. | Method | Running time (min) | Distance (m) | Linear vel. (m/s) | RG (%) | F | C | PC | PS |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for s in summary:
@@ -142,8 +140,7 @@ def plots(rows, summary, out, suites, methods):
     import matplotlib.pyplot as plt
     import numpy as np
     import yaml
-    sys.path.insert(0, REPO)
-    from worlds import render
+    from dln.worlds import render
     metrics = [("rg_pct", "RG (%)"), ("running_time_min", "running time (min)"), ("distance_m", "distance (m)"),
                ("linear_vel_mps", "linear vel. (m/s)"), ("c", "C events"), ("pc", "PC events"), ("ps", "PS events")]
     fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.2))
@@ -221,8 +218,7 @@ def main(argv=None):
         print(f"evaluate: error: {args.scenario_dir}: no such folder", file=sys.stderr)
         return 2
     if args.models:
-        sys.path.insert(0, REPO)
-        from models import policy as P
+        from dln.learning import policy as P
         for m in methods:
             if m not in CLASSICAL:
                 try:

@@ -1,6 +1,6 @@
-"""The referee: the paper's metrics (DESIGN section 6) as pure functions of an episode record.
+"""The referee: the paper's metrics (docs/metrics.md) as pure functions of an episode record.
 
-    from referee import score_bag, score_messages, aggregate
+    from dln.evaluation.referee import score_bag, score_messages, aggregate
     m = score_bag("episode.bag")          # one dict per episode (EPISODE_FIELDS)
     agg = aggregate([m1, m2, ...])        # one suite x method row (Table II)
 

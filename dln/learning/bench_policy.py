@@ -17,10 +17,8 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy/torch load OpenBLAS
 import numpy as np  # noqa: E402
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, REPO)
-
-from models import policy as P  # noqa: E402
+from dln import REPO  # noqa: E402
+from dln.learning import policy as P  # noqa: E402
 
 SAMPLES = os.path.join(REPO, "test", "pytest", "data", "policy_samples.npz")
 

@@ -2,8 +2,8 @@
 
     scripts/build_dataset --bags DIR_OR_BAG... --out data/dataset.h5 [--index index.csv|json]
 
-Every input goes through ``models.features`` (the same code the navigation node runs).
-One sample per ``spec.sample_rate`` (2 Hz), aligned on scan stamps; see models/README.md
+Every input goes through ``dln.learning.features`` (the same code the navigation node runs).
+One sample per ``spec.sample_rate`` (2 Hz), aligned on scan stamps; see docs/learning.md
 for the schema and every choice. Works on simulator bags and on real-robot bags (scan,
 odom, tf, tracked_persons, cmd_vel and a global plan: ``global_plan/sampled`` or only
 the full ``global_plan``; no ``sim/state``, no ``clock`` needed).
@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 
-from models import features as F
+from dln.learning import features as F
 
 SCHEMA_VERSION = 1
-GOAL_TOLERANCE = 0.5      # m, DESIGN §6
+GOAL_TOLERANCE = 0.5      # m, docs/metrics.md
 STAMP_TOL = 1e-3          # s: two stamps this close are the same tick
 ODOM_HOLD = 0.1           # s: a scan this much after the last odometry still uses it
 TF_HOLD = 0.5             # s: a transform is held this long beyond its last (or before its first) sample

@@ -1,8 +1,8 @@
 """The deep navigation controller without ROS: raw inputs -> features -> policy -> a safe command.
 
 ``nodes/deep_nav_node`` translates messages into the plain values taken here; the inputs
-are built by ``models.features`` exactly as the dataset builder builds them, and the
-policy is a TorchScript file with its card (``models.policy``). Safety lives here, so it is
+are built by ``dln.learning.features`` exactly as the dataset builder builds them, and the
+policy is a TorchScript file with its card (``dln.learning.policy``). Safety lives here, so it is
 tested without ROS:
 
 - commands are clamped to |v| <= max_v, |w| <= max_w (non-finite network output: stop);
@@ -19,10 +19,10 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from models import features as F
-from models import policy as P
+from dln import REPO
+from dln.learning import features as F
+from dln.learning import policy as P
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ATTENTION_NAMES = ("a_g", "a_r", "a_h", "a_o", "b_l", "b_r", "b_g")   # proposed: a over 4 features, b over 3
 
 

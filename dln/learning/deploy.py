@@ -3,7 +3,7 @@
 At batch 1 (the robot) the policies are memory-bound: 4.6 M linear weights, 17.6 MB in
 float32, stream from memory on every call (this CPU's L3 holds 8 MB), and torch runs the
 lidar ResNet's small 1-D convolutions through a generic im2col path. ``deployable`` turns a
-trained model (models.nets, float32, eval mode) into the same network computed by the C++
+trained model (dln.learning.nets, float32, eval mode) into the same network computed by the C++
 kernels of src/policy_kernels (TorchScript operators ``torch.ops.dln.*``):
 - every Linear with at least ``INT8_MIN_WEIGHTS`` weights (the few large layers that hold
   80% of the proposed policy's weights and 99% of GC's and TC's) keeps int8 weights with
@@ -41,9 +41,9 @@ from typing import List, Optional, Tuple
 import torch
 from torch import nn
 
-from models import nets
+from dln import REPO
+from dln.learning import nets
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OPS_LIBRARY = "libdln_torch_ops.so"
 DEPLOY_FORMAT = "int8-large+float16-linear+fused-network/3"   # written into model cards
 INT8_MIN_WEIGHTS = 400_000   # a Linear this large (out x in) is deployed as Int8Linear

@@ -1,6 +1,6 @@
 """The one module that turns raw inputs into network inputs (and labels).
 
-Both the dataset builder (``models.dataset``) and the deep navigation node import it, so
+Both the dataset builder (``dln.learning.dataset``) and the deep navigation node import it, so
 training and deployment compute every input the same way. numpy only; nothing from ROS is
 imported here (messages are read duck-typed), so it stays testable without a ROS install.
 
@@ -8,7 +8,7 @@ Inputs of the paper (Pokle et al. 2019, section III) and the choices made for th
 held in :class:`FeatureSpec` (defaults in brackets):
 
 R, lidar [1080 beams over 270 deg, clipped at 10 m]
-    The simulated lidar and Pfeiffer et al.'s lidar ResNet (DESIGN §1) both use 1080
+    The simulated lidar and Pfeiffer et al.'s lidar ResNet (docs/architecture.md) both use 1080
     beams over 270 deg; beam i is at ``-fov/2 + i * fov/(beams-1)`` in the laser frame
     (the simulator's geometry). Ranges are clipped to [0, 10 m] as in Pfeiffer's model.
     REP 117: +inf (no return) and NaN (dropout / unknown) become the clip value (free up
@@ -27,7 +27,7 @@ G, the down-sampled global plan [10 waypoints, 0.5 m apart]
     with the goal) for bags that hold only the full ``global_plan``.
 
 Sub-goal of the Goal Controller baseline [2 m ahead on the path, distance clipped at 10 m]
-    (angle, min(distance, 10), relative yaw) in the robot frame, DESIGN §1. The relative
+    (angle, min(distance, 10), relative yaw) in the robot frame (docs/architecture.md). The relative
     yaw is ``wrap(yaw of the sub-goal pose - robot yaw)``. The global planner publishes the
     sub-goal pose facing away from the robot (its yaw is the bearing robot -> sub-goal in
     the map frame) and :func:`subgoal_pose_from_path` does the same, so with today's
@@ -41,7 +41,7 @@ H, people history [P = 10 people within 10 m, nearest first; k = 5 steps 0.4 s a
     Paper III-B, H' in R^{P x 2k}. Row = one person, columns (x_t, y_t, x_{t-0.4},
     y_{t-0.4}, ..., x_{t-1.6}, y_{t-1.6}) in the robot frame at t, each from the latest
     sample at or before that time. 0.4 s is the UCY/ETH annotation step (the real crowd
-    data in shared/data), so real trajectories can be fed at their own rate; 5 steps span
+    data in test/data), so real trajectories can be fed at their own rate; 5 steps span
     1.6 s. A person seen for less than 1.6 s is padded with the oldest known position; a
     person not in the latest tracker message is dropped; rows beyond the real people
     are zeros and a mask (1 = real person) says which rows are people; if the latest

@@ -1,9 +1,9 @@
 """The networks of the paper (III-B to III-D) and its two learned baselines (IV), in PyTorch.
 
-Every module takes the arrays of ``models.features`` in their physical units (metres,
+Every module takes the arrays of ``dln.learning.features`` in their physical units (metres,
 radians, m/s) and returns physical units: the scaling to network units is a fixed part of
 each model (buffers from the FeatureSpec, see ``InputScales``), so the navigation node and
-the dataset feed exactly what ``models.features`` produces. Every ``forward`` returns its
+the dataset feed exactly what ``dln.learning.features`` produces. Every ``forward`` returns its
 outputs and its attention coefficients (the baselines return no attention) and changes no
 state: no running statistics are updated in eval mode, nothing is cached.
 
@@ -19,7 +19,7 @@ Outputs:
   (x m, y m, cos, sin at t+1..t+5 s in the robot frame); attention a [B, 4] over
   (f_g, f_r, f_h, f_o), b [B, 3] over (f_l, f_r, f_g).
 
-Choices where the paper and DESIGN.md are silent (also in models/README.md):
+Choices the paper leaves open (also in docs/learning.md):
 - The lidar ResNet (Pfeiffer et al. 2017) ends in the flattened 40 x 64 map (2560 values),
   which Pfeiffer's Goal Controller concatenates with the goal. f_r in R^512 of the local
   planner is one FC+ReLU on that map (trained in stage 2; the convolutions come from stage 1
@@ -36,7 +36,7 @@ from typing import List, Tuple
 import torch
 from torch import nn
 
-from models.features import FeatureSpec
+from dln.learning.features import FeatureSpec
 
 POSITION_SCALE = 5.0     # m: positions (G, people, L) are divided by this
 V_SCALE = 0.6            # m/s: the robot's limit

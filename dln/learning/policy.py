@@ -3,10 +3,10 @@
 A policy folder (models/proposed, models/gc, models/tc) holds ``policy.pt`` (TorchScript)
 and ``card.json`` (the model card). ``load_policy`` refuses, with one line naming the file
 and the field, a folder whose card is missing or malformed, whose TorchScript file does not
-match the card's SHA-256, or whose feature spec differs from ``models.features``'s: a model
+match the card's SHA-256, or whose feature spec differs from ``dln.learning.features``'s: a model
 trained on other inputs would silently misbehave.
 
-Inputs per method (names of ``models.features`` outputs, in call order):
+Inputs per method (names of ``dln.learning.features`` outputs, in call order):
   proposed: ranges, plan, odom, people, people_mask -> (cmd, local_plan, a, b)
   gc:       ranges, subgoal                         -> (cmd, empty)
   tc:       ranges, plan                            -> (cmd, empty)
@@ -19,10 +19,10 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from models import features as F
+from dln.learning import features as F
 
 CARD_VERSION = 1
-# the deployed model (int8 and float16 weights, models/deploy.py) may differ from the trained
+# the deployed model (int8 and float16 weights, dln/learning/deploy.py) may differ from the trained
 # float32 one by this much, in the outputs' units (m/s, rad/s, m, attention weights); above
 # it the export fails
 DEPLOYED_TOLERANCE = 0.02
@@ -90,7 +90,7 @@ def git_commit(repo: str) -> str:
 
 def build_eager(method: str, spec: F.FeatureSpec = None):
     """A fresh (untrained) eager model of `method`."""
-    from models import nets
+    from dln.learning import nets
     spec = spec or F.FeatureSpec()
     if method == "gc":
         return nets.GoalController(spec)
@@ -117,7 +117,7 @@ def max_abs_diff(a, b) -> float:
 
 def _require_ops():
     """Loads the policy kernels (torch.ops.dln) or raises ModelError naming the library."""
-    from models import deploy
+    from dln.learning import deploy
     try:
         deploy.load_ops()
     except deploy.OpsError as e:
@@ -126,13 +126,13 @@ def _require_ops():
 
 def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], card_extra: dict,
            spec: F.FeatureSpec = None, repo: Optional[str] = None) -> dict:
-    """Deploys a trained `model` (models/deploy.py: int8/float16 weights, fused kernels), scripts
+    """Deploys a trained `model` (dln/learning/deploy.py: int8/float16 weights, fused kernels), scripts
     it, saves policy.pt + card.json in out_dir, returns the card. Two figures go into the
     card: the parity of the eager and TorchScript deployed model on `samples` (above 1e-5
     the export fails) and the deployed model's largest difference from the trained float32
     one (above DEPLOYED_TOLERANCE the export fails)."""
     import torch
-    from models import deploy, nets
+    from dln.learning import deploy, nets
     spec = spec or F.FeatureSpec()
     trained = model.eval()
     _require_ops()
@@ -222,7 +222,7 @@ def check_spec(card: dict, card_path: str, spec: F.FeatureSpec):
         ours = spec.to_dict()
         diff = [f"{k}: model {v} vs features {ours.get(k)}" for k, v in theirs.to_dict().items() if ours.get(k) != v]
         detail = "; ".join(diff) if diff else f"fingerprint {card['feature_fingerprint']}"
-        raise ModelError(f"{card_path}: model inputs do not match models/features.py "
+        raise ModelError(f"{card_path}: model inputs do not match dln/learning/features.py "
                          f"({spec.fingerprint()}): {detail}")
 
 
@@ -255,8 +255,8 @@ def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str
 
 def eager_from_scripted(scripted, method: str, spec: F.FeatureSpec = None):
     """An eager model with the weights of a TorchScript policy (for parity checks): the
-    deployed form (models/deploy.py) for a deployed file, models.nets for a float32 one."""
-    from models import deploy
+    deployed form (dln/learning/deploy.py) for a deployed file, dln.learning.nets for a float32 one."""
+    from dln.learning import deploy
     model = build_eager(method, spec)
     if deploy.is_deployed(scripted):
         model = deploy.deployable(model)

@@ -7,13 +7,13 @@
                (frozen: its f_r, f_g and predicted L are the controller's inputs)
            tc  Trajectory Controller baseline (lidar + G), trained from scratch like GC
 
-L2 loss in network units (models/nets.py), batch 300, Adam. Validation split by episode
+L2 loss in network units (dln/learning/nets.py), batch 300, Adam. Validation split by episode
 (never by sample), seeded; the best epoch by validation loss is kept. Each stage writes
 OUT/STAGE/checkpoint.pt after every epoch (model, optimiser, history, best weights), so a
 rerun continues where it stopped and skips finished stages; OUT/train.log gets the
 configuration, git commit and the dataset's SHA-256, then one line per epoch;
 OUT/curves.png is redrawn after every epoch. At the end the three policies are exported
-(TorchScript + model card, models/policy.py) to --export (default OUT/models).
+(TorchScript + model card, dln/learning/policy.py) to --export (default OUT/models).
 
 Stage 2 sets the odometry input to (0, 0) for half of its training samples by default
 (--odom-dropout 0.5, not in the paper): without it the planner learns to copy the robot's
@@ -31,12 +31,9 @@ import time
 
 import numpy as np
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if REPO not in sys.path:
-    sys.path.insert(0, REPO)
-
-from models import features as F  # noqa: E402
-from models import policy as P    # noqa: E402
+from dln import REPO
+from dln.learning import features as F
+from dln.learning import policy as P
 
 STAGES = ("gc", "lp", "vc", "tc")
 STAGE_TITLE = {"gc": "stage 1: Goal Controller", "lp": "stage 2: local planner",
@@ -57,7 +54,7 @@ class Data:
     """The dataset in memory, split by episode."""
 
     def __init__(self, path, val_fraction=0.1, seed=0, limit_episodes=0):
-        from models.dataset import open_dataset
+        from dln.learning.dataset import open_dataset
         if not os.path.exists(path):
             raise TrainError(f"{path}: no such dataset (build it with scripts/build_dataset)")
         try:
@@ -65,7 +62,7 @@ class Data:
         except (OSError, ValueError) as e:
             raise TrainError(f"{path}: {e}")
         if spec.fingerprint() != F.FeatureSpec().fingerprint():
-            raise TrainError(f"{path}: features {spec.fingerprint()} differ from models/features.py "
+            raise TrainError(f"{path}: features {spec.fingerprint()} differ from dln/learning/features.py "
                              f"({F.FeatureSpec().fingerprint()}); rebuild the dataset")
         self.spec = spec
         self.path = path
@@ -125,7 +122,7 @@ def _mse(pred, target, scale):
 def make_controller(name, data, spec):
     """GC (stage 1) or TC: lidar + the method's goal input (policy.INPUTS) -> recorded (v, w)."""
     import torch
-    from models import nets
+    from dln.learning import nets
     model = P.build_eager(name, spec)
     inputs = P.INPUTS[name]
     scale = torch.tensor([nets.V_SCALE, nets.W_SCALE])
@@ -159,7 +156,7 @@ def make_lp(data, spec, gc_state, odom_dropout=0.0):
     to (0, 0), the value a standing robot reports, so the planner cannot learn to copy the
     robot's current motion (a stalled robot would then predict staying put)."""
     import torch
-    from models import nets
+    from dln.learning import nets
     model = nets.LocalPlanner(spec)
     model.lidar.load_state_dict({k[len("lidar."):]: v for k, v in gc_state.items() if k.startswith("lidar.")})
     for p in model.lidar.parameters():
@@ -183,7 +180,7 @@ def make_lp(data, spec, gc_state, odom_dropout=0.0):
 
 def make_vc(data, spec, lp_state):
     import torch
-    from models import nets
+    from dln.learning import nets
     planner = nets.LocalPlanner(spec)
     planner.load_state_dict(lp_state)
     planner.eval()
@@ -367,7 +364,7 @@ def _stage_summary(ckpt):
 
 
 def export_all(ckpts, data, spec, export_dir, training_info):
-    from models import nets
+    from dln.learning import nets
     rng = np.random.default_rng(0)
     sample_idx = np.sort(rng.choice(data.val_idx, min(256, len(data.val_idx)), replace=False))
     samples = {k: data.arrays[k][sample_idx].astype(np.float32) for k in P.INPUTS["proposed"] + ("subgoal",)}

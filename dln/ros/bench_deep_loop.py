@@ -3,15 +3,14 @@
 Runs episodes of a scenario (default: the first E6 test scenario) through the whole stack in
 lockstep (sim, map server, global planner, recorder, deep_nav_node with the shipped policy),
 as scripts/navigate does, and measures at the episode recorder (a subscriber of every topic
-anyway, in C++; until session 8 the bench added rospy subscribers of its own):
+anyway, in C++), so the bench adds no subscriber of its own to the loop it measures:
 - scan_to_cmd_ms: per tick, wall time from the scan's arrival to the arrival of the
   cmd_vel that answers it (lockstep: the first command after the scan), i.e. the deep
   node's reaction time including message transport;
 - deep_loop_rtf: simulated seconds per wall second of the lockstep loop, from the first
   scan's arrival to the last command's (median over episodes);
 - deep_episode_rtf: the same over the whole episode as the worker runs it, with the goal
-  hand-shake before the loop and the bag written and scored by the referee after it (what
-  sessions 5-8 printed as deep_loop_rtf);
+  hand-shake before the loop and the bag written and scored by the referee after it;
 - CPU per tick of each process of the stack (user + system time from /proc, all threads,
   sampled inside the loop, divided by the ticks between the samples; "bench" is this
   process: the worker and the sampler).
@@ -22,7 +21,10 @@ one worker per checkout, each on its own master with that checkout's Python side
 recorder choice, deep node, models; the C++ nodes and kernels of this build), running the
 episode alternately, A B B A A B ..., --pairs times. The machine's speed drifts by the
 minute; pairing keeps the ratio meaningful. Prints both sides' figures and the median
-real-time-factor ratio.
+real-time-factor ratio. Each side is a process running this file (the same measuring code
+on both sides) with its checkout first on PYTHONPATH, so its `dln` package is the one
+imported; TREE must have that layout (dln/ at its root; older checkouts, whose Python code
+lived in scripts/lib and models/, are not supported).
 """
 import argparse
 import json
@@ -34,12 +36,7 @@ import time
 
 import numpy as np
 
-if __name__ == "__main__" and "--side" in sys.argv:
-    # a side of --vs: that checkout's scripts/lib first, so its worker (and REPO) is used
-    sys.path.insert(0, os.path.join(os.path.abspath(sys.argv[sys.argv.index("--side") + 1]), "scripts", "lib"))
-else:
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from roslaunchless import REPO, StackError  # noqa: E402
+from dln.ros.roslaunchless import REPO, StackError, python_env
 
 
 def cpu_seconds(pid):
@@ -72,7 +69,7 @@ class LoopProbe:
     def __init__(self, recorder=None):
         import rospy
         if recorder is None:   # the name the worker gives its recorder
-            from episode_worker import RECORDER as recorder
+            from dln.ros.episode_worker import RECORDER as recorder
         from deep_local_nav.srv import ArrivalTimes
         try:
             rospy.wait_for_service(recorder + "/arrival_times", timeout=30.0)
@@ -143,8 +140,7 @@ def cpu_summary(per_episode):
 
 
 def default_scenario(out):
-    sys.path.insert(0, REPO)
-    from worlds import generator
+    from dln.worlds import generator
     name = generator.scenario_name("E6", "test", 0)
     scenario = os.path.join(out, name + ".yaml")
     os.makedirs(out, exist_ok=True)
@@ -157,8 +153,8 @@ def make_worker(args, log_dir):
     it (roslaunchless.controller_cpus), unless --no-pin or the checkout's worker predates
     pinning (a --vs side from an older tree)."""
     import inspect
-    import roslaunchless
-    from episode_worker import Worker
+    from dln.ros import roslaunchless
+    from dln.ros.episode_worker import Worker
     extra = {}
     if not args.no_pin and "controller_cpus" in inspect.signature(Worker).parameters:
         extra["controller_cpus"] = roslaunchless.controller_cpus()
@@ -167,6 +163,10 @@ def make_worker(args, log_dir):
 
 def side(args):
     """One side of --vs: a worker that runs an episode per line on stdin, one JSON line out."""
+    if REPO != os.path.abspath(args.side):   # compare() puts the side's checkout first on PYTHONPATH
+        print(f"bench loop: error: side {args.side_name} imports dln from {REPO}, not from {args.side}",
+              file=sys.stderr)
+        return 2
     worker = make_worker(args, os.path.join(args.out, f"logs_{args.side_name}"))
     try:
         probe = LoopProbe()
@@ -183,17 +183,20 @@ def side(args):
 
 
 def compare(args):
-    here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    trees = {"A": here, "B": os.path.abspath(args.vs)}
-    if not os.path.isfile(os.path.join(trees["B"], "scripts", "lib", "episode_worker.py")):
-        print(f"bench loop: error: --vs {args.vs}: not a deep_local_nav checkout", file=sys.stderr)
+    trees = {"A": REPO, "B": os.path.abspath(args.vs)}
+    if not os.path.isfile(os.path.join(trees["B"], "dln", "ros", "episode_worker.py")):
+        print(f"bench loop: error: --vs {args.vs}: not a deep_local_nav checkout with the dln package "
+              "(dln/ros/episode_worker.py; older layouts are not supported)", file=sys.stderr)
         return 2
     procs = {}
     try:
         for s, tree in trees.items():
-            cmd = [sys.executable, os.path.abspath(__file__), "--side", tree, "--side-name", s, "--scenario",
+            # -P: neither this file's folder nor the working directory goes first on sys.path,
+            # so `dln` comes from the side's checkout, first on its PYTHONPATH
+            cmd = [sys.executable, "-P", os.path.abspath(__file__), "--side", tree, "--side-name", s, "--scenario",
                    args.scenario, "--method", args.method, "--out", args.out] + (["--no-pin"] if args.no_pin else [])
-            procs[s] = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+            procs[s] = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                        env=python_env(tree=tree))
         for s, pr in procs.items():
             line = pr.stdout.readline()
             if '"ready"' not in line:
@@ -241,7 +244,8 @@ def main(argv=None):
     p.add_argument("--method", default="proposed", choices=["proposed", "gc", "tc"])
     p.add_argument("--model-dir", default=None)
     p.add_argument("--episodes", type=int, default=3)
-    p.add_argument("--vs", default=None, metavar="TREE", help="another checkout to compare with, episode by episode")
+    p.add_argument("--vs", default=None, metavar="TREE", help="another checkout to compare with, episode by "
+                   "episode (one with the dln/ package layout; older checkouts are not supported)")
     p.add_argument("--pairs", type=int, default=6, help="with --vs: episodes per side")
     p.add_argument("--out", default=os.path.join(REPO, "build", "bench", "loop"))
     p.add_argument("--no-pin", action="store_true", help="leave the deep node's CPU placement to the scheduler")

@@ -10,8 +10,7 @@ import statistics
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from roslaunchless import REPO, Stack  # noqa: E402
+from dln.ros.roslaunchless import REPO, Stack
 
 
 RTF_LINE = re.compile(r"real-time factor ([0-9.]+)")

@@ -23,9 +23,8 @@ import signal
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from roslaunchless import REPO  # noqa: E402
-from worker_pool import WorkerProc, read_index, run_tasks  # noqa: E402
+from dln.ros.roslaunchless import REPO
+from dln.ros.worker_pool import WorkerProc, read_index, run_tasks
 
 SUITES = ["E1", "E2", "E3", "E4"]
 EXPERT_IN_E4 = 518  # 82 (E1-E3) + 518 = 600 expert episodes
@@ -35,8 +34,7 @@ FIELDS = ["name", "suite", "seed", "method", "attempt", "outcome", "duration_s",
 
 
 def make_tasks(out_dir, suites, limit, force_method=None):
-    sys.path.insert(0, REPO)
-    from worlds import generator
+    from dln.worlds import generator
     scen_dir = os.path.join(out_dir, "scenarios")
     os.makedirs(scen_dir, exist_ok=True)
     tasks = []

@@ -1,5 +1,5 @@
 """One worker of collection/evaluation: a ROS master and the whole stack, started once,
-running episode after episode (DESIGN §4, episodes without restarts).
+running episode after episode (docs/architecture.md, episodes without restarts).
 
 Protocol: the parent writes one JSON task per line on stdin
   {"name": ..., "scenario": PATH, "method": "expert"|"baseline", "bag": PATH}
@@ -13,8 +13,7 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from roslaunchless import REPO, Stack, StackError  # noqa: E402
+from dln.ros.roslaunchless import REPO, Stack, StackError
 
 DEEP_METHODS = ("proposed", "gc", "tc")
 MAP_DIR = os.path.join(REPO, "worlds", "maps")
@@ -120,9 +119,9 @@ class EpisodeRunner:
 
     @staticmethod
     def _metrics(path):
-        """The referee's metrics (scripts/lib/referee.py) of the episode's bag, plus the
+        """The referee's metrics (dln/evaluation/referee.py) of the episode's bag, plus the
         simulator's contact count."""
-        import referee
+        from dln.evaluation import referee
         decoded = referee.read_bag(path)
         states = [msg for topic, msg in decoded if topic == "/sim/state"]
         if not states:

@@ -14,8 +14,7 @@ import subprocess
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from roslaunchless import REPO, Stack, StackError  # noqa: E402
+from dln.ros.roslaunchless import REPO, Stack, StackError
 
 CONFIG = os.path.join(REPO, "scripts", "rviz", "deep_local_nav.rviz")
 

@@ -1,9 +1,9 @@
 """scripts/navigate: runs one scenario through the whole ROS stack and reports the paper's metrics.
 
 It starts a ROS master on a free 127.0.0.1 port and every node as a plain process (the
-collection/evaluation worker of scripts/lib/episode_worker.py, in-process): map server,
+collection/evaluation worker of dln/ros/episode_worker.py, in-process): map server,
 sim, global planner and the controller (deep_nav_node with the shipped policy, or
-navstack_node), records the episode's bag, then scores it (scripts/lib/referee.py) and draws
+navstack_node), records the episode's bag, then scores it (dln/evaluation/referee.py) and draws
 the trajectory. Every process it started is reaped on success, failure and Ctrl-C.
 """
 import argparse
@@ -12,8 +12,7 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from roslaunchless import BIN, REPO, StackError  # noqa: E402
+from dln.ros.roslaunchless import BIN, REPO, StackError
 
 METHODS = ("proposed", "gc", "tc", "navstack", "expert")
 DEFAULT_SCENARIO = os.path.join(REPO, "worlds", "scenarios", "foyer_default.yaml")
@@ -56,8 +55,7 @@ def fail(msg):
 
 def resolve_scenario(args):
     if args.suite:
-        sys.path.insert(0, REPO)
-        from worlds import generator
+        from dln.worlds import generator
         try:
             seeds = generator.suite_seeds(args.suite, "test")
         except (KeyError, ValueError) as e:
@@ -77,7 +75,7 @@ def run_robot(args):
     """--robot: the navigation nodes against external topics in wall time, until Ctrl-C."""
     import socket
     import urllib.parse
-    from roslaunchless import Stack
+    from dln.ros.roslaunchless import Stack
     if not os.path.exists(args.map):
         return fail(f"{args.map}: no such map file")
     remaps = {}
@@ -90,8 +88,7 @@ def run_robot(args):
     if args.method == "expert":
         return fail("--robot: the expert needs the simulator's ground truth; use proposed, gc, tc or navstack")
     if deep:
-        sys.path.insert(0, REPO)
-        from models import policy as P
+        from dln.learning import policy as P
         try:
             P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method)
         except P.ModelError as e:
@@ -164,8 +161,7 @@ def main(argv=None):
         return fail((check.stderr or check.stdout).strip())
     deep = args.method in ("proposed", "gc", "tc")
     if deep:  # fail fast, before any process starts
-        sys.path.insert(0, REPO)
-        from models import policy as P
+        from dln.learning import policy as P
         try:
             _, card = P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method)
         except P.ModelError as e:
@@ -176,12 +172,12 @@ def main(argv=None):
     out = os.path.abspath(args.out or os.path.join(REPO, "results", "navigate", f"{name}_{args.method}"))
     os.makedirs(out, exist_ok=True)
     bag = os.path.join(out, f"{name}_{args.method}.bag")
-    from episode_worker import Worker
+    from dln.ros.episode_worker import Worker
     started = time.time()
     worker = None
     try:  # the worker's Stack reaps every process it started at exit, on SIGINT and SIGTERM too
         controller = "navstack" if args.method in ("navstack", "expert") else args.method
-        from roslaunchless import controller_cpus
+        from dln.ros.roslaunchless import controller_cpus
         worker = Worker(os.path.join(out, "logs"), scenario, scn.get("map", "foyer"), 2.0, controller,
                         args.model_dir, lockstep=not args.realtime,
                         controller_cpus=None if args.no_pin else controller_cpus())
@@ -221,8 +217,7 @@ def main(argv=None):
         "no person",
         f"path/plan {result['path_ratio']:.2f}" if result.get("path_ratio") not in (None, "") else "no plan"]))
     png = os.path.join(out, f"{name}_{args.method}.png")
-    sys.path.insert(0, REPO)
-    from worlds import render
+    from dln.worlds import render
     render.render_episode(scn, bag, png, subtitle=f"{args.method}: {result['outcome']} in {result['duration_s']:.1f} s, "
                                                   f"{result.get('distance_m', 0):.1f} m")
     print(f"navigate: trajectory {png}")

@@ -11,9 +11,21 @@ import subprocess
 import sys
 import time
 
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from dln import REPO
+
 BUILD = os.environ.get("DLN_BUILD_DIR", os.path.join(REPO, "build"))
 BIN = os.path.join(BUILD, "bin")
+
+
+def python_env(env=None, tree=REPO):
+    """A copy of `env` (default: this process's environment) with the checkout `tree` first on
+    PYTHONPATH, so that a Python process started with it imports that checkout's dln: the
+    rospy nodes of nodes/ and `python3 -P -m dln...` children (-P: the working directory does
+    not go first on sys.path)."""
+    env = dict(os.environ if env is None else env)
+    rest = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and os.path.abspath(p) != tree]
+    env["PYTHONPATH"] = os.pathsep.join([tree] + rest)
+    return env
 
 
 def free_port():
@@ -42,7 +54,7 @@ def controller_cpus():
     machine a deep node that shares both cores with the simulator, planner and recorder is
     preempted mid-answer and its rospy threads hand the GIL across cores; on a core of its own
     (the other nodes keep both) its scan -> cmd_vel p99 fell from 5.0-6.0 to 4.0-4.5 ms in
-    alternated runs (README, Benchmarks). Pools of parallel workers (evaluate, collect) leave
+    alternated runs (docs/benchmarks.md). Pools of parallel workers (evaluate, collect) leave
     placement to the scheduler."""
     allowed = sorted(os.sched_getaffinity(0))
     return {allowed[-1]} if len(allowed) >= 2 else None
@@ -55,7 +67,7 @@ class Stack:
         self.log_dir = log_dir
         os.makedirs(log_dir, exist_ok=True)
         self.procs = []  # (name, Popen, log file)
-        self.env = dict(os.environ, ROS_MASTER_URI=self.uri, ROS_IP="127.0.0.1", ROS_HOSTNAME="127.0.0.1",
+        self.env = dict(python_env(), ROS_MASTER_URI=self.uri, ROS_IP="127.0.0.1", ROS_HOSTNAME="127.0.0.1",
                         ROSCONSOLE_STDOUT_LINE_BUFFERED="1", PYTHONUNBUFFERED="1")
         atexit.register(self.close)
         for sig in (signal.SIGINT, signal.SIGTERM):

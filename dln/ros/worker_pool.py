@@ -1,4 +1,4 @@
-"""Episode workers (scripts/lib/episode_worker.py processes) and the loop that feeds them,
+"""Episode workers (dln/ros/episode_worker.py processes) and the loop that feeds them,
 shared by scripts/collect and scripts/evaluate.
 
 A WorkerProc is one worker process: its own ROS master and nodes, tasks in as JSON lines on
@@ -16,6 +16,8 @@ import subprocess
 import sys
 import time
 
+from dln.ros.roslaunchless import python_env
+
 
 def read_index(path):
     """The rows of a run's episode index (CSV written as episodes finish), [] before the first."""
@@ -32,11 +34,11 @@ class WorkerProc:
         self.log_path = os.path.join(out_dir, "logs", f"worker{wid}.log")
         os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
         self.log = open(self.log_path, "a")
-        argv = [sys.executable, os.path.join(os.path.dirname(os.path.abspath(__file__)), "episode_worker.py"),
-                "--log-dir", os.path.join(out_dir, "logs", f"worker{wid}"), "--first-scenario", first_scenario,
+        argv = [sys.executable, "-P", "-m", "dln.ros.episode_worker", "--log-dir",
+                os.path.join(out_dir, "logs", f"worker{wid}"), "--first-scenario", first_scenario,
                 "--episode-timeout", str(episode_timeout), *self.extra_args]
         self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log,
-                                     text=True, bufsize=1, start_new_session=True)
+                                     text=True, bufsize=1, start_new_session=True, env=python_env())
         self.pids = []
         self.task = None
         self.started = 0.0

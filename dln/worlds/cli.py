@@ -9,7 +9,7 @@ import os
 import sys
 import time
 
-from worlds import generator
+from dln.worlds import generator
 
 PROG = "scenarios"
 
@@ -78,7 +78,7 @@ def cmd_render(args):
         generator.load_map(scn["map"])
     except generator.ScenarioError as e:
         raise generator.ScenarioError("%s: map: %s" % (args.scenario, e))
-    from worlds import render      # matplotlib only when rendering
+    from dln.worlds import render      # matplotlib only when rendering
     out = args.out or os.path.splitext(args.scenario)[0] + ".png"
     d = os.path.dirname(out)
     if d:

@@ -1,6 +1,6 @@
 """Deterministic scenario generator for the suites of worlds/suites/suites.yaml (paper Table I).
 
-    generate(suite, seed)            -> scenario dict (the schema of worlds/README.md)
+    generate(suite, seed)            -> scenario dict (the schema of docs/scenarios.md)
     generate_suite(suite, split)     -> list of scenario dicts, split "train" or "test"
     write_scenario(scenario, path)   /  write_scenarios(scenarios, out_dir) -> paths
     load_scenario(path)              -> validated scenario dict (ScenarioError if bad)
@@ -41,7 +41,9 @@ import cv2
 import numpy as np
 import yaml
 
-WORLDS_DIR = os.path.dirname(os.path.abspath(__file__))
+from dln import REPO
+
+WORLDS_DIR = os.path.join(REPO, "worlds")   # the data: maps/, suites/, generated/
 MAPS_DIR = os.path.join(WORLDS_DIR, "maps")
 SUITES_FILE = os.path.join(WORLDS_DIR, "suites", "suites.yaml")
 GENERATED_DIR = os.path.join(WORLDS_DIR, "generated")
@@ -102,7 +104,7 @@ def suites():
 
 
 def recovery_suites():
-    """Training-only suites that are not in the paper (worlds/README.md): a base suite's
+    """Training-only suites that are not in the paper (docs/scenarios.md): a base suite's
     layout with the robot starting close to an obstacle and facing it."""
     return {k: dict(v) for k, v in (_suites_file().get("recovery_suites") or {}).items()}
 
@@ -785,7 +787,7 @@ def robot_box_points(x, y, yaw, step=0.05):
 def _recovery_start(grid, rng, obstacles, statics, walkers, free, goal):
     """A start (x, y) and yaw next to one of the obstacles and facing it, where a learned
     policy tends to end up and the expert must show how to get away (module doc of
-    worlds/README.md, recovery suites). None when no such pose is found."""
+    docs/scenarios.md, recovery suites). None when no such pose is found."""
     if not obstacles:
         return None
     g_cell = grid.cell(*goal)

@@ -2,7 +2,7 @@
 static people by group, walking people with their looping routes, the robot's start
 (with heading) and goal, and the robot's shortest route around everything static.
 
-    from worlds import render
+    from dln.worlds import render
     render.render_scenario(scenario_dict, "out.png")
 """
 import math
@@ -15,7 +15,7 @@ from matplotlib import patheffects                  # noqa: E402
 from matplotlib.lines import Line2D                 # noqa: E402
 import numpy as np                                  # noqa: E402
 
-from worlds import generator                        # noqa: E402
+from dln.worlds import generator                    # noqa: E402
 
 GROUP_COLORS = ["#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
 WALK_COLORS = ["#d62728", "#ff7f0e", "#2ca02c", "#1f77b4", "#e6ab02", "#a6761d"]

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-COLLECT = os.path.join(REPO, "scripts", "lib", "collect.py")
+COLLECT = ["-P", "-m", "dln.ros.collect"]
 BIN = os.path.join(REPO, "build", "bin")
 
 pytestmark = pytest.mark.skipif(not os.path.exists(os.path.join(BIN, "navstack_node")), reason="stack not built")
@@ -18,7 +18,7 @@ pytestmark = pytest.mark.skipif(not os.path.exists(os.path.join(BIN, "navstack_n
 def run_collect(out, fault="", timeout=240, extra=()):
     # Every process of the run inherits DLN_RUN_TAG, so leftovers can be found in /proc.
     env = dict(os.environ, DLN_WORKER_FAULT=fault, DLN_RUN_TAG=str(out))
-    return subprocess.run([sys.executable, COLLECT, "--out", str(out), "--suites", "E1", "--limit", "2",
+    return subprocess.run([sys.executable, *COLLECT, "--out", str(out), "--suites", "E1", "--limit", "2",
                            "--workers", "1", *extra], env=env, capture_output=True, text=True, timeout=timeout)
 
 

@@ -1,4 +1,4 @@
-"""models.dataset / scripts/build_dataset on bags recorded from the real simulator (sim_node,
+"""dln.learning.dataset / scripts/build_dataset on bags recorded from the real simulator (sim_node,
 global_planner_node, trivial controller, rosbag record), checked against the messages
 read back from those bags by hand; plus bad input (missing topics, truncated bags)."""
 import collections
@@ -6,24 +6,21 @@ import json
 import math
 import os
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(REPO, "scripts", "lib"))
-from roslaunchless import BIN, Stack  # noqa: E402
-
-from models import dataset as D  # noqa: E402
-from models import features as F  # noqa: E402
+from dln import REPO
+from dln.learning import dataset as D
+from dln.learning import features as F
+from dln.ros.roslaunchless import BIN, Stack
 
 h5py = pytest.importorskip("h5py")
 rosbag = pytest.importorskip("rosbag")
 
 BUILD_DATASET = os.path.join(REPO, "scripts", "build_dataset")
-HOKUYO_BAG = "/work/shared/data/leg_tracker_demo_stationary_simple_environment.bag"
+HOKUYO_BAG = os.path.join(REPO, "test", "data", "leg_tracker_demo_stationary_simple_environment.bag")
 NODES = ("sim_node", "global_planner_node", "map_server_node", "trivial_controller_node")
 pytestmark = pytest.mark.skipif(not all(os.path.exists(os.path.join(BIN, n)) for n in NODES),
                                 reason="simulator nodes not built")
@@ -423,8 +420,6 @@ def test_deterministic(bags, curve_h5, tmp_path):
 # -- bad input ------------------------------------------------------------------------
 
 def test_bag_missing_topics_names_them(tmp_path):
-    if not os.path.exists(HOKUYO_BAG):
-        pytest.skip("real Hokuyo bag not available")
     out = str(tmp_path / "x.h5")
     r = run_cli("--bags", HOKUYO_BAG, "--out", out)
     assert r.returncode == 1

@@ -1,14 +1,14 @@
-"""models.deep_nav: the deep controller's inputs and safety rules, without ROS."""
+"""dln.learning.deep_nav: the deep controller's inputs and safety rules, without ROS."""
 import math
 
 import numpy as np
 import pytest
 import torch
 
-from models import deep_nav as D
-from models import features as F
-from models import nets
-from models import policy as P
+from dln.learning import deep_nav as D
+from dln.learning import features as F
+from dln.learning import nets
+from dln.learning import policy as P
 
 SPEC = F.FeatureSpec()
 

@@ -1,4 +1,4 @@
-"""models/deploy.py and the torch.ops.dln kernels (src/policy_kernels) on real samples.
+"""dln/learning/deploy.py and the torch.ops.dln kernels (src/policy_kernels) on real samples.
 
 The kernels must compute exactly what torch's float32 operators compute on the same
 (float16- or int8-rounded) weights, on the robot's batch-1 path and batched; the deployed model must
@@ -13,10 +13,10 @@ import pytest
 import torch
 from torch.nn import functional as TF
 
-from models import deploy
-from models import features as F
-from models import nets
-from models import policy as P
+from dln.learning import deploy
+from dln.learning import features as F
+from dln.learning import nets
+from dln.learning import policy as P
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
@@ -190,10 +190,9 @@ def test_shipped_policies_are_deployed():
 
 def test_missing_kernel_library_is_one_line(tmp_path):
     env = dict(os.environ, DLN_BUILD_DIR=str(tmp_path))
-    code = ("import sys; sys.path.insert(0, %r)\n"
-            "from models import policy as P\n"
+    code = ("from dln.learning import policy as P\n"
             "try:\n    P.load_policy(%r)\nexcept P.ModelError as e:\n    print('ERR', e)\n") % (
-                REPO, os.path.join(REPO, "models", "gc"))
+                os.path.join(REPO, "models", "gc"),)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     lines = out.stdout.strip().splitlines()
     assert lines == [f"ERR {tmp_path}/lib/{deploy.OPS_LIBRARY}: policy kernel library missing "

@@ -10,7 +10,6 @@ import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BIN = os.path.join(REPO, "build", "bin")
-LIB = os.path.join(REPO, "scripts", "lib")
 
 pytestmark = pytest.mark.skipif(not os.path.exists(os.path.join(BIN, "episode_recorder_node")),
                                 reason="stack not built")
@@ -67,8 +66,7 @@ CLIENT = textwrap.dedent("""
 
 
 def test_recorder_writes_the_episode_and_refuses_bad_requests(tmp_path):
-    sys.path.insert(0, LIB)
-    from roslaunchless import Stack
+    from dln.ros.roslaunchless import Stack
     import json
     import rosbag
     stack = Stack(str(tmp_path / "logs"))
@@ -108,8 +106,7 @@ def test_recorder_writes_the_episode_and_refuses_bad_requests(tmp_path):
 
 
 def test_recorder_refuses_timed_topics_it_does_not_record(tmp_path):
-    sys.path.insert(0, LIB)
-    from roslaunchless import Stack
+    from dln.ros.roslaunchless import Stack
     stack = Stack(str(tmp_path / "logs"))
     try:
         stack.start_master(use_sim_time=False)

@@ -7,12 +7,12 @@ import subprocess
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
-EVALUATE = os.path.join(REPO, "scripts", "lib", "evaluate.py")
+EVALUATE = ["/usr/bin/python3", "-P", "-m", "dln.evaluation.evaluate"]
 SCENARIO = os.path.join(REPO, "test", "rostest", "scenarios", "E5_test_00001.yaml")
 
 
 def run(*args):
-    return subprocess.run(["/usr/bin/python3", EVALUATE, *args], capture_output=True, text=True, timeout=600)
+    return subprocess.run([*EVALUATE, *args], capture_output=True, text=True, timeout=600)
 
 
 def test_evaluate_folder_two_methods(tmp_path):
@@ -49,7 +49,7 @@ def test_evaluate_folder_two_methods(tmp_path):
 def test_evaluate_bad_arguments(tmp_path):
     r = run("--methods", "dwa", "--out", str(tmp_path))
     assert r.returncode == 2 and r.stderr.strip() == \
-        "evaluate: error: --methods: unknown method 'dwa' (expected navstack, gc, tc, proposed)"
+        "evaluate: error: --methods: unknown method 'dwa' (expected navstack, expert, gc, tc, proposed)"
     r = run("--scenario-dir", str(tmp_path / "none"), "--out", str(tmp_path))
     assert r.returncode == 2 and "no such folder" in r.stderr
     r = run("--models", str(tmp_path / "nomodels"), "--methods", "navstack,proposed", "--out", str(tmp_path))

@@ -1,14 +1,15 @@
-"""models.features: every network input and label against hand-computed values."""
+"""dln.learning.features: every network input and label against hand-computed values."""
 import math
 import os
 
 import numpy as np
 import pytest
 
-from models import features as F
-from models.features import DEFAULT_SPEC, FeatureSpec, PeopleHistory
+from dln import REPO
+from dln.learning import features as F
+from dln.learning.features import DEFAULT_SPEC, FeatureSpec, PeopleHistory
 
-HOKUYO_BAG = "/work/shared/data/leg_tracker_demo_stationary_simple_environment.bag"
+HOKUYO_BAG = os.path.join(REPO, "test", "data", "leg_tracker_demo_stationary_simple_environment.bag")
 SPEC = DEFAULT_SPEC
 
 
@@ -99,7 +100,6 @@ def test_lidar_resampling_narrow_sparse_sensor():
     assert np.count_nonzero(out[inside] == 10.0) <= 2
 
 
-@pytest.mark.skipif(not os.path.exists(HOKUYO_BAG), reason="real Hokuyo bag not available")
 def test_lidar_resampling_of_the_real_hokuyo_bag():
     rosbag = pytest.importorskip("rosbag")
     model = SPEC.beam_angles()

@@ -1,7 +1,5 @@
-"""nodes/lean_msgs.py: deep_nav_node's wire decoders agree with genpy's on the same bytes."""
+"""dln.ros.lean_msgs: deep_nav_node's wire decoders agree with genpy's on the same bytes."""
 import io
-import os
-import sys
 
 import genpy
 import numpy as np
@@ -10,8 +8,7 @@ from deep_local_nav.msg import TrackedPerson, TrackedPersons
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "nodes"))
-import lean_msgs as W  # noqa: E402
+from dln.ros import lean_msgs as W
 
 RNG = np.random.default_rng(7)
 

@@ -1,7 +1,7 @@
-"""models.nets, models.train and models.policy on real recorded samples.
+"""dln.learning.nets, dln.learning.train and dln.learning.policy on real recorded samples.
 
 test/pytest/data/policy_samples.npz holds 64 samples of expert episodes recorded through the
-ROS stack and converted by models/dataset.py (48 with >= 2 people, 16 with nobody).
+ROS stack and converted by dln/learning/dataset.py (48 with >= 2 people, 16 with nobody).
 """
 import json
 import os
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import torch
 
-from models import deploy
-from models import features as F
-from models import nets
-from models import policy as P
-from models import train as T
+from dln.learning import deploy
+from dln.learning import features as F
+from dln.learning import nets
+from dln.learning import policy as P
+from dln.learning import train as T
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
@@ -129,7 +129,7 @@ def test_overfits_64_samples(samples):
 
 
 def _tiny_dataset(samples, path, episodes=4):
-    from models.dataset import H5Writer
+    from dln.learning.dataset import H5Writer
     n = len(samples["ranges"])
     w = H5Writer(path, SPEC)
     per = n // episodes
@@ -170,7 +170,7 @@ def test_stage2_starts_from_stage1_lidar_weights(trained):
     # the rest of the planner did train
     assert not torch.equal(lp["best"]["state"]["f_g.0.weight"], fresh["f_g.0.weight"])
     # the exported proposed policy carries the same lidar weights (deployed: BatchNorm folded
-    # into the convolutions, models/deploy.py)
+    # into the convolutions, dln/learning/deploy.py)
     scripted, card = P.load_policy(os.path.join(trained["out"], "models", "proposed"))
     sd = scripted.state_dict()
     stage1 = nets.LidarResNet(SPEC.beams)

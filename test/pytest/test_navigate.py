@@ -9,7 +9,7 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
-NAVIGATE = os.path.join(REPO, "scripts", "lib", "navigate.py")
+NAVIGATE = ["/usr/bin/python3", "-P", "-m", "dln.ros.navigate"]
 NODES = ("rosmaster", "sim_node", "map_server_node", "global_planner_node", "navstack_node", "deep_nav_node")
 
 
@@ -21,7 +21,7 @@ def ros_processes():
 def run(args, tmp_path):
     before = ros_processes()
     t0 = time.time()
-    r = subprocess.run(["/usr/bin/python3", NAVIGATE, "--out", str(tmp_path / "out"), *args],
+    r = subprocess.run([*NAVIGATE, "--out", str(tmp_path / "out"), *args],
                        capture_output=True, text=True, timeout=60)
     took = time.time() - t0
     time.sleep(0.2)
@@ -66,9 +66,7 @@ def test_bad_suite_index(tmp_path):
 def test_controller_pinning(tmp_path):
     """The stack pins a node (and the threads it starts) to the CPUs asked for, and
     controller_cpus picks the last allowed CPU when there are two or more."""
-    import sys
-    sys.path.insert(0, os.path.join(REPO, "scripts", "lib"))
-    import roslaunchless
+    from dln.ros import roslaunchless
     allowed = sorted(os.sched_getaffinity(0))
     cpus = roslaunchless.controller_cpus()
     if len(allowed) < 2:

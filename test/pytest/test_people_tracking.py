@@ -1,11 +1,14 @@
-"""models.people_tracking on real pedestrians: the UCY Zara-01 annotations (148 people,
+"""dln.learning.people_tracking on real pedestrians: the UCY Zara-01 annotations (148 people,
 0.4 s steps) fed as anonymous, shuffled detections, as a PoseArray detector gives them."""
+import os
+
 import numpy as np
 import pytest
 
-from models import people_tracking as T
+from dln import REPO
+from dln.learning import people_tracking as T
 
-ZARA = "/work/shared/data/crowds_zara01.txt"
+ZARA = os.path.join(REPO, "test", "data", "crowds_zara01.txt")
 
 
 def test_real_crowd_keeps_identities_and_speeds():

@@ -1,7 +1,5 @@
-"""scripts/lib/referee.py: the DESIGN section 6 metrics on hand-made episodes."""
+"""dln.evaluation.referee: the metrics of docs/metrics.md on hand-made episodes."""
 import math
-import os
-import sys
 
 import pytest
 import rospy
@@ -11,9 +9,7 @@ from sensor_msgs.msg import LaserScan
 
 from deep_local_nav.msg import EpisodeEvent, SimState, TrackedPerson
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
-                                "scripts", "lib"))
-import referee  # noqa: E402
+from dln.evaluation import referee
 
 
 def state(t, x, people=(), tipped=False, goal=(10.0, 0.0)):

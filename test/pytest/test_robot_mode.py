@@ -5,18 +5,16 @@ warn once about the narrower sensor, and leave no process behind."""
 import json
 import os
 import subprocess
-import sys
 import time
 
+from test_navigate import NAVIGATE, ros_processes   # pytest puts test/pytest on sys.path
+
 HERE = os.path.dirname(os.path.abspath(__file__))
-REPO = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from test_navigate import ros_processes  # noqa: E402
 
 
 def test_robot_mode_on_a_real_scan(tmp_path):
     before = ros_processes()
-    nav = subprocess.Popen(["/usr/bin/python3", os.path.join(REPO, "scripts", "lib", "navigate.py"), "--robot",
+    nav = subprocess.Popen([*NAVIGATE, "--robot",
                             "--own-master", "--method", "proposed", "--goal", "14", "9", "--remap",
                             "scan:=/front/scan", "--duration", "30", "--out", str(tmp_path)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

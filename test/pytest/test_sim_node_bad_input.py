@@ -2,13 +2,11 @@
 non-zero exit, no hang. Runs the real node against a real ROS master."""
 import os
 import subprocess
-import sys
 
 import pytest
 
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(REPO, "scripts", "lib"))
-from roslaunchless import BIN, Stack  # noqa: E402
+from dln import REPO
+from dln.ros.roslaunchless import BIN, Stack
 
 GOOD = """map: foyer
 seed: 3

@@ -1,7 +1,7 @@
 """Tests of the simulated worlds: maps, suites (paper Table I), the scenario generator,
 the renderer and the scripts/scenarios command line.
 
-    PYTHONPATH=/work/main /usr/bin/python3 -m pytest test/pytest/test_worlds.py
+    source scripts/env && /usr/bin/python3 -m pytest test/pytest/test_worlds.py
 
 Set DLN_FULL_WORLD_TESTS=1 to compare all 1364 E4 train scenarios with the E4 test ones
 (about a minute more); by default the first 200 train scenarios are compared.
@@ -9,18 +9,14 @@ Set DLN_FULL_WORLD_TESTS=1 to compare all 1364 E4 train scenarios with the E4 te
 import math
 import os
 import subprocess
-import sys
 
 import cv2
 import numpy as np
 import pytest
 import yaml
 
-REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-if REPO not in sys.path:
-    sys.path.insert(0, REPO)
-
-from worlds import generator as gen  # noqa: E402
+from dln import REPO
+from dln.worlds import generator as gen
 
 MAPS = {  # name: (width cells, height cells, inside width m, inside height m)
     "foyer": (512, 412, 25.0, 20.0),
@@ -97,13 +93,13 @@ def test_map_borders_closed(name):
 
 
 def test_make_maps_reproducible(tmp_path):
-    subprocess.run(["/usr/bin/python3", os.path.join(REPO, "worlds", "make_maps.py"),
-                    "--out", str(tmp_path)], check=True, capture_output=True)
+    subprocess.run(["/usr/bin/python3", "-P", "-m", "dln.worlds.make_maps", "--out", str(tmp_path)],
+                   check=True, capture_output=True)
     for name in MAPS:
         for ext in (".yaml", ".pgm"):
             with open(os.path.join(gen.MAPS_DIR, name + ext), "rb") as a, \
                     open(os.path.join(str(tmp_path), name + ext), "rb") as b:
-                assert a.read() == b.read(), "committed %s%s is stale: run worlds/make_maps.py" \
+                assert a.read() == b.read(), "committed %s%s is stale: run python3 -m dln.worlds.make_maps" \
                     % (name, ext)
 
 
@@ -275,7 +271,7 @@ def test_validation_rejects_bad_scenarios(tmp_path):
 # ----------------------------------------------------------------------------- render + CLI
 
 def test_render_writes_png(tmp_path):
-    from worlds import render
+    from dln.worlds import render
     out = str(tmp_path / "e6.png")
     render.render_scenario(gen.generate("E6", 100000, name="E6_test_00000"), out)
     with open(out, "rb") as f:

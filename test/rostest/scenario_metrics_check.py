@@ -4,9 +4,9 @@ metrics against thresholds read from the test's parameters.
 
 The nodes (map server, sim paused between episodes, planner, controller, and
 episode_recorder_node as "recorder") come from the .test file; this check drives episodes the
-way scripts/evaluate does (scripts/lib/episode_worker's EpisodeRunner: goal,
+way scripts/evaluate does (dln.ros.episode_worker's EpisodeRunner: goal,
 sim/load_scenario, wait for the end, the recorder's bag) and scores each one with the
-referee (scripts/lib/referee.py), so a threshold here means what Table II means.
+referee (dln/evaluation/referee.py), so a threshold here means what Table II means.
 
 Parameters:
   ~scenario       scenario YAML
@@ -19,16 +19,13 @@ Parameters:
   ~bag_dir        optional: write each episode's bag there
 """
 import os
-import sys
 import unittest
 
 import rospy
 import rostest
 import yaml
 
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(REPO, "scripts", "lib"))
-from episode_worker import EpisodeRunner  # noqa: E402
+from dln.ros.episode_worker import EpisodeRunner
 
 UPPER = {"max_c_events": "c_events", "max_pc_events": "pc_events", "max_ps_events": "ps_events",
          "max_duration_s": "duration_s", "max_missed_deadlines": "missed_deadlines"}

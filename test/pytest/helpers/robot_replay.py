@@ -5,6 +5,7 @@ at 10 Hz for --seconds, records cmd_vel, and prints one JSON line with what it s
 import argparse
 import json
 import math
+import os
 import time
 
 import rosbag
@@ -13,7 +14,9 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped, Twist
 from nav_msgs.msg import Odometry
 
-BAG = "/work/shared/data/leg_tracker_demo_stationary_simple_environment.bag"
+from dln import REPO
+
+BAG = os.path.join(REPO, "test", "data", "leg_tracker_demo_stationary_simple_environment.bag")
 
 
 def tf(parent, child, stamp, x=0.0, y=0.0):

@@ -1,0 +1,1 @@
+"""Evaluation: the referee's metrics, Table II runs and the paper's own figures."""

@@ -1,0 +1,1 @@
+"""ROS orchestration: process stacks, episode workers, collection, navigation, benchmarks and tools."""
