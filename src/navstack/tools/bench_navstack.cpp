@@ -81,7 +81,7 @@ double percentile(std::vector<double> v, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string map_path = "/work/main/worlds/maps/foyer.yaml";
+  std::string map_path = "worlds/maps/foyer.yaml";  // relative to the repository root
   int ticks = 600;
   bool expert = false;
   for (int i = 1; i < argc; ++i) {
