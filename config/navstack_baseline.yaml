@@ -9,5 +9,5 @@ obstacle_weight: 0.4
 social_weight: 6.0
 speed_weight: 0.3
 lookahead: 3.0                # m
-goal_tolerance: 0.3           # m: stops this close to the path's end (reached: 0.5 m, robot.yaml)
+goal_stop_distance: 0.3       # m: (0, 0) this close to the path's end, inside robot.yaml's goal_tolerance
 # max_linear_speed / max_angular_speed default to config/robot.yaml's speed limits.

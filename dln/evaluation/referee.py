@@ -20,6 +20,8 @@ Definitions (per episode):
 """
 import math
 
+from dln.robot import robot
+
 C_RADIUS = 0.3    # m: lidar minimum range for a collision event
 PC_RADIUS = 0.5   # m: personal contact
 PS_RADIUS = 1.2   # m: personal space
@@ -106,7 +108,7 @@ def score_messages(messages, dt=0.1):
         duration = (state.header.stamp - first_state.header.stamp).to_sec()
     if outcome is None:
         gx, gy = state.goal.x - state.robot_pose.position.x, state.goal.y - state.robot_pose.position.y
-        outcome = "tipped" if state.tipped else ("reached" if math.hypot(gx, gy) <= 0.5 else "timeout")
+        outcome = "tipped" if state.tipped else ("reached" if math.hypot(gx, gy) <= robot().goal_tolerance else "timeout")
     reached = outcome == "reached"
     return {
         "outcome": outcome, "reached": reached, "tipped": outcome == "tipped" or bool(state.tipped),

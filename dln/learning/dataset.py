@@ -21,9 +21,10 @@ import time
 import numpy as np
 
 from dln.learning import features as F
+from dln.robot import robot
 
 SCHEMA_VERSION = 1
-GOAL_TOLERANCE = 0.5      # m, docs/metrics.md
+GOAL_TOLERANCE = robot().goal_tolerance   # m, config/robot.yaml (docs/metrics.md)
 STAMP_TOL = 1e-3          # s: two stamps this close are the same tick
 ODOM_HOLD = 0.1           # s: a scan this much after the last odometry still uses it
 TF_HOLD = 0.5             # s: a transform is held this long beyond its last (or before its first) sample

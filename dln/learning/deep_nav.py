@@ -20,6 +20,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from dln import REPO
+from dln.robot import robot
 from dln.learning import features as F
 from dln.learning import policy as P
 
@@ -28,10 +29,10 @@ ATTENTION_NAMES = ("a_g", "a_r", "a_h", "a_o", "b_l", "b_r", "b_g")   # proposed
 
 @dataclasses.dataclass
 class SafetyConfig:
-    max_v: float = 0.6            # m/s
-    max_w: float = 1.2            # rad/s
+    max_v: float = dataclasses.field(default_factory=lambda: robot().max_linear_speed)    # m/s
+    max_w: float = dataclasses.field(default_factory=lambda: robot().max_angular_speed)   # rad/s
     max_input_age: float = 0.5    # s: older inputs stop the robot
-    goal_tolerance: float = 0.4   # m: stop this close to the goal (the simulator counts 0.5 m as reached)
+    goal_tolerance: float = 0.4   # m: stop this close to the goal (reached: config/robot.yaml's goal_tolerance)
 
 
 @dataclasses.dataclass

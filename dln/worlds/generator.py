@@ -42,14 +42,15 @@ import numpy as np
 import yaml
 
 from dln import REPO
+from dln.robot import robot
 
 WORLDS_DIR = os.path.join(REPO, "worlds")   # the data: maps/, suites/, generated/
 MAPS_DIR = os.path.join(WORLDS_DIR, "maps")
 SUITES_FILE = os.path.join(WORLDS_DIR, "suites", "suites.yaml")
 GENERATED_DIR = os.path.join(WORLDS_DIR, "generated")
 
-ROBOT_RADIUS = 0.45          # m, circumscribed radius of the robot
-INFLATION = 0.5              # m, inflation of walls/obstacles/people for reachability
+ROBOT_RADIUS = robot().circumscribed_radius   # m, config/robot.yaml
+INFLATION = ROBOT_RADIUS + 0.05   # m, inflation of walls/obstacles/people for reachability
 PERSON_RADIUS = 0.25         # m, footprint of a person for reachability checks
 START_WALL_CLEARANCE = 0.7   # m, start and goal distance to the nearest wall
 MIN_START_GOAL = 8.0         # m, straight line
@@ -72,7 +73,7 @@ WALK_SPEED = (0.9, 1.5)      # m/s
 WALK_ANGLES = np.arange(25.0, 155.1, 10.0)   # deg, crossing angles tried at a crossing point
 TIME_LIMIT = 90.0            # s
 # recovery starts (recovery suites): the robot's box (sim RobotConfig) close to an obstacle
-ROBOT_BOX = (0.70, 0.56)     # m, length x width, centred on the robot's origin
+ROBOT_BOX = robot().footprint     # m, length x width, centred on the robot's origin (config/robot.yaml)
 RECOVERY_GAP = (0.08, 0.40)  # m, the robot box's clearance to the obstacle it starts at
 RECOVERY_CLEAR = 0.08        # m, ... and to every other obstacle
 RECOVERY_HEADING = 1.2       # rad, yaw within this of the direction to the obstacle
