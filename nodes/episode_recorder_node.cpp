@@ -2,7 +2,7 @@
 // writes one bag per episode when asked (~record_episode, deep_local_nav/RecordEpisode).
 //
 // Used by the collection and evaluation workers and the rostest scenario checks, whose
-// nodes live across episodes (DESIGN §4): sim_node pauses between episodes, so an episode
+// nodes live across episodes (docs/architecture.md): sim_node pauses between episodes, so an episode
 // is exactly the messages filed between its STARTED and ENDED stamps (src/recording).
 // It replaces an in-process Python recorder that cost the worker about 1.5 ms of CPU per
 // tick (a thread wake-up and the GIL for each of ~14 messages), on a 2-core machine where

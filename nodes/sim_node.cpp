@@ -1,4 +1,4 @@
-// sim_node: runs the ROS-free simulator (src/sim) and speaks DESIGN §4's topics.
+// sim_node: runs the ROS-free simulator (src/sim) and speaks the topics of docs/architecture.md.
 //
 // Lockstep (default): each tick publishes clock, tf, scan, odom, tracked_persons and
 // sim/state for time t, waits for the first cmd_vel that follows (up to
@@ -129,7 +129,7 @@ class SimNode {
     return ros::Time(params_.clock_start + clock_offset_ + (world_ ? world_->time() : 0.0));
   }
 
-  // DESIGN §6: an episode ends at the goal (0.5 m), on a tip-over, or at the time limit.
+  // docs/metrics.md: an episode ends at the goal (robot.yaml's goal_tolerance), on a tip-over, or at the time limit.
   const char* episodeOutcome() const {
     const dln::sim::RobotState r = world_->robotState();
     const auto& goal = world_->scenario().goal;

@@ -1,5 +1,5 @@
 # ROS- and torch-free inference kernels for the exported policies (batch 1, one thread),
-# and the TorchScript operator library over them (torch.ops.dln.*, models/deploy.py).
+# and the TorchScript operator library over them (torch.ops.dln.*, dln/learning/deploy.py).
 add_library(policy_kernels STATIC kernels.cpp networks.cpp)
 target_include_directories(policy_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(policy_kernels PRIVATE ${DLN_WARNINGS})

@@ -1,5 +1,5 @@
 // TorchScript operators over the policy kernels (torch.ops.dln.*), loaded by
-// models/deploy.py with torch.ops.load_library. Thin: checks dtypes and shapes, hands raw
+// dln/learning/deploy.py with torch.ops.load_library. Thin: checks dtypes and shapes, hands raw
 // pointers to dln::kernels, and turns KernelError into a Python-visible error.
 #include <ATen/ATen.h>
 #include <torch/library.h>

@@ -714,7 +714,7 @@ Loop crossing(const DwaConfig& config, double when, double dir, double speed = 1
   loop.run(300);
   return loop;
 }
-// The expert of sessions 2-9: people predicted with constant velocity, the hard clearance
+// The predicting mode (the expert of versions 0.2-0.9): people predicted with constant velocity, the hard clearance
 // for the first 2 s.
 DwaConfig predictingExpert() {
   DwaConfig c = DwaConfig::expert();
@@ -736,7 +736,7 @@ TEST(Dwa, ExpertKeepsOutOfPersonalSpaceOfACrossingPerson) {
   for (const double when : {4.5, 5.5, 6.5})
     for (const double dir : {1.0, -1.0}) {
       const Loop with = crossing(true, true, when, dir);
-      EXPECT_GT(with.min_person_distance, 1.2) << when << " " << dir;  // outside personal space (DESIGN §6: PS)
+      EXPECT_GT(with.min_person_distance, 1.2) << when << " " << dir;  // outside personal space (docs/metrics.md: PS)
       EXPECT_TRUE(with.reached) << when << " " << dir;
       EXPECT_FALSE(with.footprint_hit);
     }
@@ -760,7 +760,7 @@ TEST(Dwa, BaselineKeepsClearOfACrossingPerson) {
   // but still no contact (PC, 0.5 m)
   EXPECT_GT(crossing(false, true, 7.5, 1.0).min_person_distance, 0.5);
   const Loop without = crossing(false, false, 6.5, 1.0);
-  EXPECT_LT(without.min_person_distance, 0.5);  // a PC event (DESIGN §6)
+  EXPECT_LT(without.min_person_distance, 0.5);  // a PC event (docs/metrics.md)
 }
 
 namespace {
@@ -791,7 +791,7 @@ TEST(Dwa, SocialPatienceGetsPastAPersonStandingInADoorway) {
   for (const auto& [px, py] : std::vector<std::pair<double, double>>{{8.0, 4.5}, {7.4, 4.7}}) {
     const Loop waits = doorway(impatient, px, py);
     EXPECT_FALSE(waits.reached) << px << " " << py;
-    EXPECT_GT(waits.min_person_distance, 1.2) << px << " " << py;  // it waits outside PS (DESIGN §6)
+    EXPECT_GT(waits.min_person_distance, 1.2) << px << " " << py;  // it waits outside PS (docs/metrics.md)
     EXPECT_EQ(waits.relieved_ticks, 0);
     const Loop passes = doorway(patient, px, py);
     EXPECT_TRUE(passes.reached) << px << " " << py;

@@ -85,8 +85,8 @@ def test_hung_worker_is_killed_after_the_timeout(tmp_path):
 
 
 def test_navstack_params_reach_the_node(tmp_path):
-    # expert/max_v 0.3 instead of 0.6: the recorded odometry never goes faster
-    result = run_collect(tmp_path, extra=("--limit", "1", "--navstack-param", "expert/max_v=0.3"))
+    # expert/max_linear_speed 0.3 instead of 0.6: the recorded odometry never goes faster
+    result = run_collect(tmp_path, extra=("--limit", "1", "--navstack-param", "expert/max_linear_speed=0.3"))
     assert result.returncode == 0, result.stderr[-2000:]
     (row,) = rows(tmp_path)
     import rosbag
@@ -97,7 +97,7 @@ def test_navstack_params_reach_the_node(tmp_path):
 
 
 def test_malformed_navstack_param_is_refused(tmp_path):
-    result = run_collect(tmp_path, extra=("--navstack-param", "expert/max_v"))
+    result = run_collect(tmp_path, extra=("--navstack-param", "expert/max_linear_speed"))
     assert result.returncode == 2
     assert "expected NAME=VALUE" in result.stderr
     assert not os.path.exists(os.path.join(tmp_path, "index.csv"))

@@ -382,14 +382,23 @@ def test_recovery_starts_face_a_nearby_obstacle_and_can_get_away():
         assert grid.clearance_at([(x, y)])[0] >= gen.RECOVERY_WALL
 
 
-def test_robot_box_matches_the_simulator():
-    """The generator keeps starts and goals clear of obstacles with the robot's box, and the
-    deep node draws that box in rviz: both must be the simulator's RobotConfig footprint
-    (src/sim), the one place it is defined for the physics."""
+def test_robot_box_has_one_source():
+    """The generator keeps starts and goals clear with the robot's box, the simulator's physics
+    and the Nav. Stack's footprint use it, and the deep node draws it: all read
+    config/robot.yaml (C++ through the generated robot_description.hpp); no code writes the
+    footprint's figures again."""
     import re
-    config = open(os.path.join(REPO, "src", "sim", "include", "dln", "sim", "config.hpp")).read()
-    length = float(re.search(r"double length = ([0-9.]+);", config).group(1))
-    width = float(re.search(r"double width = ([0-9.]+);", config).group(1))
-    assert gen.ROBOT_BOX == (length, width)
-    node = open(os.path.join(REPO, "nodes", "deep_nav_node")).read()
-    assert re.search(r"FOOTPRINT = \(([0-9.]+), ([0-9.]+)\)", node).groups() == (f"{length:.2f}", f"{width:.2f}")
+    import subprocess
+    from dln import robot as R
+    r = R.load()
+    assert gen.ROBOT_BOX == r.footprint and gen.ROBOT_RADIUS == r.circumscribed_radius
+    sim = open(os.path.join(REPO, "src", "sim", "include", "dln", "sim", "config.hpp")).read()
+    assert "double length = robot::kFootprintLength;" in sim and "double width = robot::kFootprintWidth;" in sim
+    types = open(os.path.join(REPO, "src", "navstack", "include", "dln", "navstack", "types.hpp")).read()
+    assert "robot::kFootprintLength" in types and "robot::kFootprintWidth" in types
+    code = subprocess.run(["git", "ls-files", "src", "nodes", "dln"], cwd=REPO, capture_output=True, text=True,
+                          check=True).stdout.split()
+    pattern = re.compile(r"\b0\.70?\s*[,x*]\s*0\.56\b|\(0\.70?, 0\.56\)")
+    offenders = [f for f in code if os.path.isfile(os.path.join(REPO, f)) and not f.endswith((".pt", ".png"))
+                 and pattern.search(open(os.path.join(REPO, f), errors="replace").read())]
+    assert offenders == [], offenders

@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
   };
   std::printf("simd_available: %d\n", K::simd_available() ? 1 : 0);
   // --layers (scripts/bench kernels reads them from the shipped policy), else the proposed
-  // policy's linear layers in call order as of session 5 (PointNet rows: 1 person)
+  // policy's linear layers in call order as deployed in version 0.5 (PointNet rows: 1 person)
   std::vector<Layer> layers = {{32, 20},    {512, 32},   {512, 2560}, {64, 24},  {128, 64},  {1024, 128},
                                      {512, 1024}, {32, 2},     {512, 32},   {128, 2048}, {4, 128}, {512, 2048},
                                      {256, 512},  {64, 256},   {20, 64},    {32, 20},  {512, 32},  {128, 1536},

@@ -1,4 +1,4 @@
-// Batch-1 inference kernels for the exported policies (models/deploy.py), ROS- and
+// Batch-1 inference kernels for the exported policies (dln/learning/deploy.py), ROS- and
 // torch-free. Why they exist: at batch 1 the policies are memory-bound matrix-vector
 // products (4.6 M weights, 17.6 MB in fp32, twice this CPU's 8 MB L3) plus small 1-D
 // convolutions that torch runs through a generic im2col path. These kernels read

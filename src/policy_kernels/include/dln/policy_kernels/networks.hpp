@@ -1,6 +1,6 @@
 // Whole deployed policies at batch 1 on the kernels of kernels.hpp, in one call: the
 // lidar ResNet, the Goal/Trajectory Controller (lidar map + an input, concatenated, an
-// MLP head) and the proposed local planner + velocity controller (models/nets.py).
+// MLP head) and the proposed local planner + velocity controller (dln/learning/nets.py).
 // Why: run as a TorchScript graph, the proposed policy spent 0.15 ms (warm caches) to
 // 0.3 ms (cold) a call on the interpreter and on small tensor operations (scaling,
 // stacking, softmax, views) between its 29 kernels; here those are a few plain loops.
@@ -8,7 +8,7 @@
 // The networks hold pointers to weights owned by the caller (the TorchScript module's
 // buffers); nothing is copied and nothing is kept between calls. `check` validates a
 // network's sizes once and throws KernelError naming the layer; the forwards assume a
-// checked network. The arithmetic is that of the kernels and of models/nets.py's
+// checked network. The arithmetic is that of the kernels and of dln/learning/nets.py's
 // forward (same order of scaling, ReLU, max-pool and softmax), so a fused call agrees
 // with the layer-by-layer deployed model to float rounding (test_deploy.py).
 #pragma once

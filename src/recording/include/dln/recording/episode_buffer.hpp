@@ -1,5 +1,5 @@
 // Episode buffer: the messages of a running ROS graph, filed by their own time, so that an
-// episode is exactly the messages between its STARTED and ENDED stamps (DESIGN §4).
+// episode is exactly the messages between its STARTED and ENDED stamps (docs/architecture.md).
 //
 // ROS-free: the payload is a template parameter (the node stores topic_tools::ShapeShifter
 // pointers) and times are nanoseconds. The rules match what the referee and the bag readers
