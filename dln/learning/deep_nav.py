@@ -66,7 +66,7 @@ class DeepNavigator:
     """One policy (proposed, gc or tc) and the state it needs: the people history."""
 
     def __init__(self, method: str, model_dir: Optional[str] = None, safety: SafetyConfig = None,
-                 threads: int = 1):
+                 threads: int = 1, form: str = "auto"):
         import torch
         if method not in P.METHODS:
             raise P.ModelError(f"unknown method {method!r} (expected one of {', '.join(P.METHODS)})")
@@ -76,7 +76,7 @@ class DeepNavigator:
         self.safety = safety or SafetyConfig()
         torch.set_num_threads(max(1, threads))
         self._torch = torch
-        self.module, self.card = P.load_policy(self.model_dir, self.spec, method=method, frozen=True)
+        self.module, self.card = P.load_policy(self.model_dir, self.spec, method=method, frozen=True, form=form)
         self.people = F.PeopleHistory(self.spec)
         self.people_seen = False
         self.outside_beams = None  # model beams outside the sensor's field of view (warn once)

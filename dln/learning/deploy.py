@@ -339,3 +339,88 @@ def deployable(model: nn.Module, fused: bool = True) -> nn.Module:
 def is_deployed(module) -> bool:
     """True for a (scripted or eager) model that holds float16 or int8 linear weights."""
     return any(b.dtype in (torch.float16, torch.int8) for b in module.buffers())
+
+
+# -- the stock form: the deployed network in plain float32 torch ---------------------------
+
+def _winograd_inverse() -> torch.Tensor:
+    """[3, 6]: the left inverse of the F(4, 3) filter transform (u = G g), from the kernel's
+    own transform of the three unit filters."""
+    basis = torch.eye(3, dtype=torch.float32).view(3, 1, 1, 3)
+    g = torch.stack([torch.ops.dln.winograd_f43_weights(b)[:, 0, 0] for b in basis], dim=1)   # [6, 3]
+    return torch.linalg.pinv(g.double())
+
+
+def _identity_batchnorm(bn: nn.BatchNorm1d, bias: torch.Tensor):
+    """bn in eval mode adds `bias` and nothing else (a BatchNorm folded into the convolution)."""
+    bn.weight.data.fill_(1.0)
+    bn.bias.data.copy_(bias)
+    bn.running_mean.data.zero_()
+    bn.running_var.data.fill_(1.0 - bn.eps)
+
+
+def _restore_lidar(orig: nets.LidarResNet, fused: FusedLidarResNet, inverse: torch.Tensor):
+    orig.conv.weight.data.copy_(fused.stem_weight)
+    _identity_batchnorm(orig.bn, fused.stem_bias)
+    for prefix, conv, bn in [("b1c1", orig.block1.conv1, orig.block1.bn1), ("b1c2", orig.block1.conv2, orig.block1.bn2),
+                             ("b2c1", orig.block2.conv1, orig.block2.bn1), ("b2c2", orig.block2.conv2, orig.block2.bn2)]:
+        u = getattr(fused, prefix + "_u").double()                         # [6, c_out, c_in]
+        conv.weight.data.copy_(torch.einsum("kt,toi->oik", inverse, u).float())
+        _identity_batchnorm(bn, getattr(fused, prefix + "_bias"))
+
+
+def _restore_linear(orig: nn.Linear, layer: nn.Module):
+    if isinstance(layer, Int8Linear):
+        weight = dequantize_int8(layer.weight, layer.scales, layer.in_features)
+    elif isinstance(layer, HalfLinear):
+        weight = layer.weight.float()
+    else:
+        raise TypeError(f"expected a deployed Linear, got {type(layer).__name__}")
+    orig.weight.data.copy_(weight)
+    if orig.bias is not None:
+        orig.bias.data.copy_(layer.bias)
+
+
+def _restore(orig: nn.Module, conv: nn.Module, inverse: torch.Tensor):
+    """Writes the deployed weights of `conv` (the layer-by-layer form) into `orig`, the float32
+    module it was converted from: the mirror of _convert."""
+    if isinstance(orig, nets.LidarResNet):
+        return _restore_lidar(orig, conv, inverse)
+    if isinstance(orig, nn.Linear):
+        return _restore_linear(orig, conv)
+    if isinstance(orig, nn.Sequential):
+        items, j = list(orig), 0
+        i = 0
+        while i < len(items):
+            m = items[i]
+            if isinstance(m, nn.Linear):
+                _restore_linear(m, conv[j])
+                i += 2 if i + 1 < len(items) and isinstance(items[i + 1], nn.ReLU) else 1
+            else:
+                _restore(m, conv[j], inverse)
+                i += 1
+            j += 1
+        return None
+    for name, child in orig.named_children():
+        _restore(child, getattr(conv, name), inverse)
+    return None
+
+
+def stock_from_deployed(deployed_state: dict, fresh: nn.Module) -> nn.Module:
+    """The float32 module (`fresh`: an untrained dln.learning.nets model of the same method
+    and features) computing what a deployed model with `deployed_state` computes: int8 weights
+    dequantized, float16 ones widened, BatchNorms kept folded (as an added bias), Winograd
+    filters transformed back. It runs on stock torch (no torch.ops.dln); its outputs differ
+    from the deployed operators' only by their int16 activations and summation order."""
+    load_ops()
+    fresh = fresh.eval()
+    conv = deployable(fresh, fused=False)
+    conv.load_state_dict(deployed_state)
+    stock = copy.deepcopy(fresh)
+    # buffers and parameters of unconverted modules (input scales, plan scales) by name
+    own = stock.state_dict()
+    for key, value in conv.state_dict().items():
+        if key in own and own[key].dtype == value.dtype and own[key].shape == value.shape:
+            own[key].copy_(value)
+    _restore(stock, conv, _winograd_inverse())
+    return stock.eval()

@@ -1,10 +1,16 @@
 """Exported policies: TorchScript file + model card, and loading them safely.
 
-A policy folder (models/proposed, models/gc, models/tc) holds ``policy.pt`` (TorchScript)
-and ``card.json`` (the model card). ``load_policy`` refuses, with one line naming the file
-and the field, a folder whose card is missing or malformed, whose TorchScript file does not
-match the card's SHA-256, or whose feature spec differs from ``dln.learning.features``'s: a model
-trained on other inputs would silently misbehave.
+A policy folder (models/proposed, models/gc, models/tc) holds two TorchScript forms of the
+same network and ``card.json`` (the model card):
+- ``policy.pt``, the stock form: float32, frozen, plain torch operators. ``torch.jit.load``
+  opens it on any torch (1.13 or newer) and any CPU, with nothing of this project installed;
+- ``policy_accelerated.pt``, the accelerated form (dln/learning/deploy.py): int8 and float16
+  weights run by the project's C++ kernels (``torch.ops.dln``, build/lib/libdln_torch_ops.so).
+``load_policy`` takes the accelerated form when its operators load and the stock one
+otherwise (``form``), and says which in the returned card's ``loaded`` entry. It refuses,
+with one line naming the file and the field, a folder whose card is missing or malformed,
+whose TorchScript file does not match the card's SHA-256, or whose feature spec differs from
+``dln.learning.features``'s: a model trained on other inputs would silently misbehave.
 
 Inputs per method (names of ``dln.learning.features`` outputs, in call order):
   proposed: ranges, plan, odom, people, people_mask -> (cmd, local_plan, a, b)
@@ -21,13 +27,15 @@ import numpy as np
 
 from dln.learning import features as F
 
-CARD_VERSION = 1
+CARD_VERSION = 2   # 2: two forms (stock policy.pt, accelerated policy_accelerated.pt); 1: the accelerated one only
 # the deployed model (int8 and float16 weights, dln/learning/deploy.py) may differ from the trained
 # float32 one by this much, in the outputs' units (m/s, rad/s, m, attention weights); above
 # it the export fails
 DEPLOYED_TOLERANCE = 0.02
 BATCH1_PARITY_SAMPLES = 64   # export also checks this many samples one call each (batch 1)
-POLICY_FILE = "policy.pt"
+POLICY_FILE = "policy.pt"                    # the stock form
+ACCELERATED_FILE = "policy_accelerated.pt"   # the accelerated form
+FORMS = ("auto", "stock", "accelerated")
 CARD_FILE = "card.json"
 METHODS = ("proposed", "gc", "tc")
 INPUTS = {
@@ -124,51 +132,110 @@ def _require_ops():
         raise ModelError(str(e))
 
 
-def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], card_extra: dict,
-           spec: F.FeatureSpec = None, repo: Optional[str] = None) -> dict:
-    """Deploys a trained `model` (dln/learning/deploy.py: int8/float16 weights, fused kernels), scripts
-    it, saves policy.pt + card.json in out_dir, returns the card. Two figures go into the
-    card: the parity of the eager and TorchScript deployed model on `samples` (above 1e-5
-    the export fails) and the deployed model's largest difference from the trained float32
-    one (above DEPLOYED_TOLERANCE the export fails)."""
+def _save_checked(module, path: str, args, frozen: bool) -> float:
+    """Scripts `module` (and freezes it), saves it atomically at `path`, and returns the largest
+    difference between the saved file's outputs and the eager module's, batched and at batch 1
+    (the robot's calls take other code paths: nets.Linear's GEMV, PointNet on real rows)."""
     import torch
-    from dln.learning import deploy, nets
-    spec = spec or F.FeatureSpec()
-    trained = model.eval()
-    _require_ops()
-    model = deploy.deployable(trained)
-    os.makedirs(out_dir, exist_ok=True)
-    scripted = torch.jit.script(model)
-    path = os.path.join(out_dir, POLICY_FILE)
+    scripted = torch.jit.script(module)
+    if frozen:
+        scripted = torch.jit.freeze(scripted.eval())
     tmp = path + ".partial"
     scripted.save(tmp)
     loaded = torch.jit.load(tmp)
-    args = input_tensors(method, samples)
     with torch.no_grad():
-        batched = model(*args)
+        batched = module(*args)
         parity = max_abs_diff(batched, loaded(*args))
-        # the robot calls with batch 1, which takes other code paths (nets.Linear's GEMV,
-        # PointNet on the real rows only): one call per sample must give the batch's rows
         for i in range(min(BATCH1_PARITY_SAMPLES, args[0].shape[0])):
             one = loaded(*(a[i:i + 1] for a in args))
             parity = max(parity, max_abs_diff([b[i:i + 1] for b in batched], one))
-        deployed_diff = max_abs_diff(trained(*args), batched)
     if not parity <= 1e-5:
         os.remove(tmp)
         raise ModelError(f"{path}: TorchScript differs from the eager model by {parity:g} (> 1e-5)")
-    if not deployed_diff <= DEPLOYED_TOLERANCE:
-        os.remove(tmp)
-        raise ModelError(f"{path}: the deployed weights change the outputs by {deployed_diff:g} "
+    return parity
+
+
+def _file_entry(path: str) -> dict:
+    return {"file": os.path.basename(path), "file_sha256": file_sha256(path), "file_bytes": os.path.getsize(path)}
+
+
+def _write_card(out_dir: str, card: dict):
+    tmp = os.path.join(out_dir, CARD_FILE + ".partial")
+    with open(tmp, "w") as f:
+        json.dump(card, f, indent=2, sort_keys=True)
+        f.write("\n")
+    os.replace(tmp, os.path.join(out_dir, CARD_FILE))
+
+
+def write_forms(stock, accelerated, method: str, out_dir: str, args, card: dict, stock_source: str,
+                existing_accelerated: Optional[str] = None) -> dict:
+    """Saves the stock (float32, frozen) and the accelerated form of one policy with their card:
+    the forms' parity on `args` goes into the card (above DEPLOYED_TOLERANCE nothing is written).
+    existing_accelerated: a TorchScript file of `accelerated` to move into place as it is."""
+    import shutil
+    import torch
+    from dln.learning import deploy
+    os.makedirs(out_dir, exist_ok=True)
+    stock_path, accel_path = os.path.join(out_dir, POLICY_FILE), os.path.join(out_dir, ACCELERATED_FILE)
+    stock_parity = _save_checked(stock.eval(), stock_path, args, frozen=True)
+    if existing_accelerated:
+        shutil.copyfile(existing_accelerated, accel_path + ".partial")
+        with torch.no_grad():
+            accel_parity = max_abs_diff(accelerated(*args), torch.jit.load(accel_path + ".partial")(*args))
+    else:
+        accel_parity = _save_checked(accelerated.eval(), accel_path, args, frozen=False)
+    with torch.no_grad():
+        forms_diff = max_abs_diff(stock(*args), accelerated(*args))
+    if not forms_diff <= DEPLOYED_TOLERANCE:
+        for path in (stock_path, accel_path):
+            os.remove(path + ".partial")
+        raise ModelError(f"{accel_path}: the accelerated form differs from the stock one by {forms_diff:g} "
                          f"(> {DEPLOYED_TOLERANCE})")
-    os.replace(tmp, path)
-    card = {
+    os.replace(stock_path + ".partial", stock_path)
+    os.replace(accel_path + ".partial", accel_path)
+    card = dict(card)
+    card.update({
         "card_version": CARD_VERSION,
         "method": method,
-        "file": POLICY_FILE,
-        "file_sha256": file_sha256(path),
-        "file_bytes": os.path.getsize(path),
+        **_file_entry(stock_path),
+        "stock": {"dtype": "float32", "frozen": True, "source": stock_source,
+                  "parity_max_abs_diff": stock_parity},
+        "accelerated": {**_file_entry(accel_path), "deploy_format": deploy.DEPLOY_FORMAT,
+                        "parity_max_abs_diff": accel_parity, "operators": deploy.OPS_LIBRARY},
+        "forms_max_abs_diff": forms_diff,
+        "forms_tolerance": DEPLOYED_TOLERANCE,
+        "parity_samples": int(args[0].shape[0]),
+        "parity_batch1_samples": int(min(BATCH1_PARITY_SAMPLES, args[0].shape[0])),
+        "torch_version": torch.__version__,
+    })
+    for old in ("file_bytes_accelerated", "deploy_format", "parity_max_abs_diff"):
+        card.pop(old, None)
+    _write_card(out_dir, card)
+    return card
+
+
+def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], card_extra: dict,
+           spec: F.FeatureSpec = None, repo: Optional[str] = None) -> dict:
+    """Exports a trained float32 `model` in its two forms (the stock file from the trained
+    weights, the accelerated one from dln/learning/deploy.py's int8/float16 weights and fused
+    kernels) with their card, and returns the card. The deployed model's largest difference
+    from the trained one on `samples` goes into the card (above DEPLOYED_TOLERANCE the export
+    fails)."""
+    import torch
+    from dln.learning import nets
+    spec = spec or F.FeatureSpec()
+    trained = model.eval()
+    _require_ops()
+    from dln.learning import deploy
+    accelerated = deploy.deployable(trained)
+    args = input_tensors(method, samples)
+    with torch.no_grad():
+        deployed_diff = max_abs_diff(trained(*args), accelerated(*args))
+    if not deployed_diff <= DEPLOYED_TOLERANCE:
+        raise ModelError(f"{os.path.join(out_dir, ACCELERATED_FILE)}: the deployed weights change the outputs by "
+                         f"{deployed_diff:g} (> {DEPLOYED_TOLERANCE})")
+    card = {
         "parameters": nets.parameter_count(trained),
-        "deploy_format": deploy.DEPLOY_FORMAT,
         "deployed_max_abs_diff": deployed_diff,
         "inputs": [{"name": n, "shape": INPUT_DOC[n][0], "units": INPUT_DOC[n][1], "source": INPUT_DOC[n][2]}
                    for n in INPUTS[method]],
@@ -177,17 +244,38 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
         "normalisation": NORMALISATION,
         "feature_spec": spec.to_dict(),
         "feature_fingerprint": spec.fingerprint(),
-        "parity_max_abs_diff": parity,
-        "parity_samples": int(args[0].shape[0]),
-        "parity_batch1_samples": int(min(BATCH1_PARITY_SAMPLES, args[0].shape[0])),
-        "torch_version": torch.__version__,
         "commit": git_commit(repo) if repo else "unknown",
     }
     card.update(card_extra)
-    with open(os.path.join(out_dir, CARD_FILE + ".partial"), "w") as f:
-        json.dump(card, f, indent=2, sort_keys=True)
-        f.write("\n")
-    os.replace(os.path.join(out_dir, CARD_FILE + ".partial"), os.path.join(out_dir, CARD_FILE))
+    return write_forms(trained, accelerated, method, out_dir, args, card, "the trained float32 weights")
+
+
+def upgrade_v1(model_dir: str, samples: Dict[str, np.ndarray], spec: F.FeatureSpec = None) -> dict:
+    """A version-1 folder (policy.pt = the accelerated form only) -> version 2: the accelerated
+    file becomes policy_accelerated.pt and a stock policy.pt is made from its weights
+    (deploy.stock_from_deployed; the trained float32 weights are not in a version-1 folder)."""
+    import torch
+    from dln.learning import deploy
+    spec = spec or F.FeatureSpec()
+    card_path = os.path.join(model_dir, CARD_FILE)
+    with open(card_path) as f:
+        card = json.load(f)
+    if card.get("card_version") != 1:
+        raise ModelError(f"{card_path}: card_version {card.get('card_version')}: only version 1 is upgraded")
+    path = os.path.join(model_dir, card["file"])
+    if file_sha256(path) != card["file_sha256"]:
+        raise ModelError(f"{path}: SHA-256 differs from its card's file_sha256 (file replaced or damaged)")
+    _require_ops()
+    method = card["method"]
+    scripted = torch.jit.load(path, map_location="cpu").eval()
+    accelerated = eager_from_scripted(scripted, method, spec)
+    stock = deploy.stock_from_deployed(scripted.state_dict(), build_eager(method, spec))
+    args = input_tensors(method, samples)
+    for key in ("file", "file_sha256", "file_bytes"):
+        card.pop(key, None)
+    card = write_forms(stock, accelerated, method, model_dir, args, card,
+                       "the accelerated form's weights widened to float32 (int8 dequantized, float16 widened, "
+                       "Winograd filters transformed back)", existing_accelerated=path)
     return card
 
 
@@ -206,7 +294,8 @@ def read_card(model_dir: str) -> dict:
         if key not in card:
             raise ModelError(f"{card_path}: field '{key}' missing")
     if card["card_version"] != CARD_VERSION:
-        raise ModelError(f"{card_path}: card_version {card['card_version']}, this code reads {CARD_VERSION}")
+        hint = " (upgrade it: python3 -m dln.learning.policy upgrade FOLDER)" if card["card_version"] == 1 else ""
+        raise ModelError(f"{card_path}: card_version {card['card_version']}, this code reads {CARD_VERSION}{hint}")
     if card["method"] not in METHODS:
         raise ModelError(f"{card_path}: method {card['method']!r} is not one of {', '.join(METHODS)}")
     return card
@@ -226,10 +315,44 @@ def check_spec(card: dict, card_path: str, spec: F.FeatureSpec):
                          f"({spec.fingerprint()}): {detail}")
 
 
-def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str] = None, frozen: bool = False):
-    """(TorchScript module in eval mode, card) of a policy folder, or ModelError. frozen:
-    torch.jit.freeze (weights inlined as constants), outputs within 1e-5 of the file's
-    (tested)."""
+def _checked_file(model_dir: str, card_path: str, entry: dict) -> str:
+    path = os.path.join(model_dir, entry["file"])
+    if not os.path.exists(path):
+        raise ModelError(f"{path}: TorchScript file missing (named by {card_path})")
+    if file_sha256(path) != entry["file_sha256"]:
+        raise ModelError(f"{path}: SHA-256 differs from its card's file_sha256 (file replaced or damaged)")
+    return path
+
+
+def choose_form(card: dict, form: str = "auto"):
+    """(form, why) to load: "accelerated" when asked or, with "auto", when the card has that
+    form and the policy kernels load; else "stock". Asking for "accelerated" where the kernels
+    do not load is a ModelError naming the library."""
+    from dln.learning import deploy
+    if form not in FORMS:
+        raise ModelError(f"policy form {form!r} is not one of {', '.join(FORMS)}")
+    if form == "stock":
+        return "stock", "asked for"
+    if "accelerated" not in card:
+        if form == "accelerated":
+            raise ModelError(f"{card.get('method', '?')}: the card names no accelerated form")
+        return "stock", "the card names no accelerated form"
+    try:
+        library = deploy.load_ops()
+    except deploy.OpsError as e:
+        if form == "accelerated":
+            raise ModelError(str(e))
+        return "stock", f"accelerated operators unavailable: {e}"
+    return "accelerated", f"operators from {library}"
+
+
+def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str] = None, frozen: bool = False,
+                form: str = "auto"):
+    """(TorchScript module in eval mode, card) of a policy folder, or ModelError. form: auto
+    (the accelerated form where its kernels load, else the stock one), stock or accelerated;
+    the card's "loaded" entry says which form was loaded and why. frozen: torch.jit.freeze
+    the accelerated form too (weights inlined as constants; the stock file is frozen
+    already), outputs within 1e-5 of the file's (tested)."""
     import torch
     spec = spec or F.FeatureSpec()
     card = read_card(model_dir)
@@ -237,20 +360,27 @@ def load_policy(model_dir: str, spec: F.FeatureSpec = None, method: Optional[str
     if method is not None and card["method"] != method:
         raise ModelError(f"{card_path}: holds method {card['method']!r}, not {method!r}")
     check_spec(card, card_path, spec)
-    path = os.path.join(model_dir, card["file"])
-    if not os.path.exists(path):
-        raise ModelError(f"{path}: TorchScript file missing (named by {card_path})")
-    if file_sha256(path) != card["file_sha256"]:
-        raise ModelError(f"{path}: SHA-256 differs from its card's file_sha256 (file replaced or damaged)")
-    _require_ops()   # the deployed models call torch.ops.dln.*
+    chosen, why = choose_form(card, form)
+    entry = card["accelerated"] if chosen == "accelerated" else card
+    path = _checked_file(model_dir, card_path, entry)
     try:
         module = torch.jit.load(path, map_location="cpu")
     except (RuntimeError, ValueError) as e:
         raise ModelError(f"{path}: not a loadable TorchScript file ({str(e).splitlines()[0]})")
     module.eval()
-    if frozen:
+    if frozen and chosen == "accelerated":
         module = torch.jit.freeze(module)
+    card = dict(card, loaded={"form": chosen, "file": path, "why": why})
     return module, card
+
+
+def describe_loaded(card: dict) -> str:
+    """One line: which form of the policy runs, and why."""
+    loaded = card.get("loaded", {})
+    if loaded.get("form") == "accelerated":
+        return (f"accelerated policy ({card['accelerated'].get('deploy_format', '?')}, "
+                f"{os.path.basename(loaded['file'])}; {loaded['why']})")
+    return f"stock float32 policy ({os.path.basename(loaded.get('file', POLICY_FILE))}; {loaded.get('why', '')})"
 
 
 def eager_from_scripted(scripted, method: str, spec: F.FeatureSpec = None):
@@ -262,3 +392,31 @@ def eager_from_scripted(scripted, method: str, spec: F.FeatureSpec = None):
         model = deploy.deployable(model)
     model.load_state_dict(scripted.state_dict())
     return model.eval()
+
+
+def main(argv=None):
+    """python3 -m dln.learning.policy upgrade FOLDER...: version-1 policy folders -> version 2."""
+    import argparse
+    import sys
+    ap = argparse.ArgumentParser(prog="python3 -m dln.learning.policy")
+    sub = ap.add_subparsers(dest="command", required=True)
+    up = sub.add_parser("upgrade", help="add the stock form to version-1 policy folders (card version 2)")
+    up.add_argument("folders", nargs="+")
+    up.add_argument("--samples", default=None, help="an .npz of network inputs for the parity figures "
+                    "(default: test/pytest/data/policy_samples.npz)")
+    args = ap.parse_args(argv)
+    from dln import REPO
+    samples = dict(np.load(args.samples or os.path.join(REPO, "test", "pytest", "data", "policy_samples.npz")))
+    for folder in args.folders:
+        try:
+            card = upgrade_v1(folder, samples)
+        except ModelError as e:
+            print(f"policy: error: {e}", file=sys.stderr)
+            return 2
+        print(f"policy: {folder}: stock {card['file']} and accelerated {card['accelerated']['file']}, "
+              f"forms differ by {card['forms_max_abs_diff']:.3g} at most on {card['parity_samples']} samples")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -389,9 +389,10 @@ def export_all(ckpts, data, spec, export_dir, training_info):
         extra = {"training": dict(training_info, stages={name: _stage_summary(c) for name, c in stages if c})}
         card = P.export(model, method, os.path.join(export_dir, method), samples, extra, spec, repo=REPO)
         cards[method] = card
-        print(f"train: exported {method} -> {os.path.join(export_dir, method, P.POLICY_FILE)} "
-              f"({card['file_bytes'] / 1e6:.1f} MB, {card['parameters']} parameters, "
-              f"parity {card['parity_max_abs_diff']:.1e})", file=sys.stderr, flush=True)
+        print(f"train: exported {method} -> {os.path.join(export_dir, method)}: stock {P.POLICY_FILE} "
+              f"({card['file_bytes'] / 1e6:.1f} MB) and accelerated {P.ACCELERATED_FILE} "
+              f"({card['accelerated']['file_bytes'] / 1e6:.1f} MB), {card['parameters']} parameters, "
+              f"forms differ by {card['forms_max_abs_diff']:.1e}", file=sys.stderr, flush=True)
     return cards
 
 

@@ -133,11 +133,12 @@ class EpisodeRunner:
 
 class Worker:
     def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
-                 lockstep=True, controller_cpus=None, navstack_params=None):
+                 lockstep=True, controller_cpus=None, navstack_params=None, policy_form="auto"):
         """controller: navstack (serves the tasks' expert / baseline methods) or a deep
         policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD).
         controller_cpus: pin the controller node to these CPUs (roslaunchless.controller_cpus).
-        navstack_params: more private parameters of navstack_node ({"expert/social_weight": "9"})."""
+        navstack_params: more private parameters of navstack_node ({"expert/social_weight": "9"}).
+        policy_form: deep_nav_node's ~policy_form (auto, stock or accelerated)."""
         self.controller = controller
         self.stack = Stack(log_dir)
         self.stack.start_master(use_sim_time=False)
@@ -161,6 +162,8 @@ class Worker:
             params = {"method": controller, "lockstep": "true" if lockstep else "false"}
             if model_dir:
                 params["model_dir"] = model_dir
+            if policy_form != "auto":
+                params["policy_form"] = policy_form
             self.stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params, cpus=controller_cpus)
         else:
             raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
@@ -197,13 +200,14 @@ def main():
     parser.add_argument("--controller", default="navstack", help="navstack, proposed, gc or tc")
     parser.add_argument("--model-dir", default=None)
     parser.add_argument("--navstack-param", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"))
     args = parser.parse_args()
     navstack_params = dict(item.split("=", 1) for item in args.navstack_param)
     out = sys.stdout
     sys.stdout = sys.stderr  # keep the protocol channel clean of stray prints
     try:
         worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout, args.controller,
-                        args.model_dir, navstack_params=navstack_params)
+                        args.model_dir, navstack_params=navstack_params, policy_form=args.policy_form)
     except Exception as err:  # noqa: BLE001 - reported to the parent as one line
         out.write(json.dumps({"ready": False, "error": str(err)}) + "\n")
         out.flush()

@@ -27,6 +27,8 @@ def parse_args(argv=None):
                    help="controller: proposed (default), gc, tc (shipped policies), navstack (the Nav. Stack "
                         "baseline) or expert (the privileged demonstrator)")
     p.add_argument("--model-dir", default=None, help="policy folder (default models/METHOD)")
+    p.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"),
+                   help="auto (default): the accelerated form where its kernels load, else the stock float32 file")
     p.add_argument("--out", default=None, help="output folder (default results/navigate/SCENARIO_METHOD)")
     p.add_argument("--realtime", action="store_true", help="free-running at wall-clock speed instead of lockstep")
     p.add_argument("--no-record", action="store_true", help="do not keep the bag (it is still scored)")
@@ -90,7 +92,9 @@ def run_robot(args):
     if deep:
         from dln.learning import policy as P
         try:
-            P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method)
+            _, card = P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method,
+                                    form=args.policy_form)
+            print(f"navigate: policy: {P.describe_loaded(card)}", flush=True)
         except P.ModelError as e:
             return fail(str(e))
     out = os.path.abspath(args.out or os.path.join(REPO, "results", "robot"))
@@ -115,6 +119,8 @@ def run_robot(args):
             params = {"method": args.method, "lockstep": "false"}
             if args.model_dir:
                 params["model_dir"] = args.model_dir
+            if args.policy_form != "auto":
+                params["policy_form"] = args.policy_form
             stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params, remaps)
         else:
             stack.node("navstack", "navstack_node", {"mode": "baseline"}, remaps)
@@ -163,7 +169,8 @@ def main(argv=None):
     if deep:  # fail fast, before any process starts
         from dln.learning import policy as P
         try:
-            _, card = P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method)
+            _, card = P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method,
+                                    form=args.policy_form)
         except P.ModelError as e:
             return fail(str(e))
     with open(scenario) as f:
@@ -180,10 +187,12 @@ def main(argv=None):
         from dln.ros.roslaunchless import controller_cpus
         worker = Worker(os.path.join(out, "logs"), scenario, scn.get("map", "foyer"), 2.0, controller,
                         args.model_dir, lockstep=not args.realtime,
-                        controller_cpus=None if args.no_pin else controller_cpus())
+                        controller_cpus=None if args.no_pin else controller_cpus(), policy_form=args.policy_form)
         print(f"navigate: ROS master on {worker.stack.uri}; scenario {scenario}; method {args.method}"
               + (f" ({card['parameters']} parameters, trained on {card.get('training', {}).get('samples', '?')} "
                  f"samples)" if deep else "") + (", real time" if args.realtime else ", lockstep"), flush=True)
+        if deep:
+            print(f"navigate: policy: {P.describe_loaded(card)}", flush=True)
         if args.gui:
             worker.stack.start("rviz", ["rviz", "-d", os.path.join(REPO, "scripts", "rviz", "deep_local_nav.rviz")])
         progress = Progress()

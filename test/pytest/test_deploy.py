@@ -179,24 +179,65 @@ def test_deployed_policy_stays_close_and_keeps_the_mask(samples):
         assert P.max_abs_diff(scripted(*args), got) <= 1e-5
 
 
-def test_shipped_policies_are_deployed():
+def test_shipped_policies_have_both_forms():
     for method in P.METHODS:
-        module, card = P.load_policy(os.path.join(REPO, "models", method), method=method)
-        assert card["deploy_format"] == deploy.DEPLOY_FORMAT, method
+        folder = os.path.join(REPO, "models", method)
+        module, card = P.load_policy(folder, method=method)
+        assert card["loaded"]["form"] == "accelerated" and deploy.is_deployed(module), method
+        assert card["accelerated"]["deploy_format"] == deploy.DEPLOY_FORMAT, method
         assert 0 < card["deployed_max_abs_diff"] <= P.DEPLOYED_TOLERANCE, method
-        assert deploy.is_deployed(module), method
-        assert card["file_bytes"] <= 25e6
+        stock, stock_card = P.load_policy(folder, method=method, form="stock")
+        assert stock_card["loaded"]["form"] == "stock" and not deploy.is_deployed(stock), method
+        assert card["file"] == P.POLICY_FILE and card["accelerated"]["file"] == P.ACCELERATED_FILE
+        for name in (P.POLICY_FILE, P.ACCELERATED_FILE):
+            assert os.path.getsize(os.path.join(folder, name)) <= 25e6
 
 
-def test_missing_kernel_library_is_one_line(tmp_path):
+@pytest.mark.parametrize("method", P.METHODS)
+def test_stock_and_accelerated_forms_agree_on_recorded_samples(samples, method):
+    """The two shipped forms on the 64 recorded samples: within FORMS_TOLERANCE (1e-3, in the
+    outputs' units: m/s, rad/s, m, attention weights) and within the figure their card states."""
+    folder = os.path.join(REPO, "models", method)
+    stock, card = P.load_policy(folder, method=method, form="stock")
+    accelerated, _ = P.load_policy(folder, method=method, form="accelerated")
+    args = P.input_tensors(method, samples)
+    with torch.no_grad():
+        diff = P.max_abs_diff(stock(*args), accelerated(*args))
+        one = P.max_abs_diff(stock(*(a[:1] for a in args)), accelerated(*(a[:1] for a in args)))
+    assert max(diff, one) <= FORMS_TOLERANCE
+    assert diff <= card["forms_max_abs_diff"] * 1.01 + 1e-7
+
+
+FORMS_TOLERANCE = 1e-3
+
+
+def test_stock_file_loads_on_plain_torch_without_the_project(tmp_path):
+    """torch.jit.load in a process that has neither dln nor the kernel library, outside the repository."""
+    code = ("import torch\n"
+            "m = torch.jit.load(%r)\n"
+            "out = m(torch.zeros(1, 1080), torch.zeros(1, 10, 2), torch.zeros(1, 2), torch.zeros(1, 10, 10), "
+            "torch.zeros(1, 10))\n"
+            "print('OK', tuple(out[0].shape), tuple(out[1].shape))\n") % (os.path.join(REPO, "models", "proposed",
+                                                                                   P.POLICY_FILE),)
+    env = {"PATH": "/usr/bin:/bin", "OPENBLAS_NUM_THREADS": "1"}
+    out = subprocess.run(["/usr/bin/python3", "-c", code], env=env, cwd=str(tmp_path), capture_output=True, text=True,
+                         timeout=120)
+    assert out.stdout.strip() == "OK (1, 2) (1, 5, 4)", out.stdout + out.stderr
+
+
+def test_missing_kernel_library_falls_back_to_the_stock_form(tmp_path):
+    """auto: the stock form, saying why in one line; asking for the accelerated form: one line."""
     env = dict(os.environ, DLN_BUILD_DIR=str(tmp_path))
     code = ("from dln.learning import policy as P\n"
-            "try:\n    P.load_policy(%r)\nexcept P.ModelError as e:\n    print('ERR', e)\n") % (
-                os.path.join(REPO, "models", "gc"),)
+            "_, card = P.load_policy(%r)\n"
+            "print('LOADED', P.describe_loaded(card))\n"
+            "try:\n    P.load_policy(%r, form='accelerated')\nexcept P.ModelError as e:\n    print('ERR', e)\n") % (
+                (os.path.join(REPO, "models", "gc"),) * 2)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    missing = f"{tmp_path}/lib/{deploy.OPS_LIBRARY}: policy kernel library missing (build it with scripts/setup)"
     lines = out.stdout.strip().splitlines()
-    assert lines == [f"ERR {tmp_path}/lib/{deploy.OPS_LIBRARY}: policy kernel library missing "
-                     f"(build it with scripts/setup)"], out.stdout + out.stderr
+    assert lines == [f"LOADED stock float32 policy (policy.pt; accelerated operators unavailable: {missing})",
+                     f"ERR {missing}"], out.stdout + out.stderr
 
 
 def test_a_second_kernel_library_is_refused(tmp_path):

@@ -207,13 +207,18 @@ def test_training_outputs_and_resume(trained):
 def test_export_parity_on_real_samples(trained, samples):
     for method in P.METHODS:
         scripted, card = P.load_policy(os.path.join(trained["out"], "models", method), method=method)
-        assert card["feature_fingerprint"] == SPEC.fingerprint()
-        assert card["parity_max_abs_diff"] <= 1e-5
+        assert card["feature_fingerprint"] == SPEC.fingerprint() and card["loaded"]["form"] == "accelerated"
+        assert card["accelerated"]["parity_max_abs_diff"] <= 1e-5 and card["stock"]["parity_max_abs_diff"] <= 1e-5
+        assert card["stock"]["source"] == "the trained float32 weights"
         eager = P.eager_from_scripted(scripted, method)
+        stock, _ = P.load_policy(os.path.join(trained["out"], "models", method), method=method, form="stock")
         args = P.input_tensors(method, samples)
         with torch.no_grad():
             assert P.max_abs_diff(eager(*args), scripted(*args)) <= 1e-5
-        assert os.path.getsize(os.path.join(trained["out"], "models", method, "policy.pt")) <= 25e6
+            assert P.max_abs_diff(stock(*args), scripted(*args)) <= P.DEPLOYED_TOLERANCE
+        assert card["forms_max_abs_diff"] <= P.DEPLOYED_TOLERANCE
+        for name in (P.POLICY_FILE, P.ACCELERATED_FILE):
+            assert os.path.getsize(os.path.join(trained["out"], "models", method, name)) <= 25e6
 
 
 def test_card_mismatch_refused(trained, tmp_path):
@@ -231,9 +236,10 @@ def test_card_mismatch_refused(trained, tmp_path):
     with pytest.raises(P.ModelError, match="not 'proposed'"):
         P.load_policy(src, method="proposed")
     shutil.copytree(src, str(tmp_path / "swapped"))
-    shutil.copy(os.path.join(trained["out"], "models", "tc", "policy.pt"), str(tmp_path / "swapped" / "policy.pt"))
-    with pytest.raises(P.ModelError, match="SHA-256 differs"):
-        P.load_policy(str(tmp_path / "swapped"))
+    for name, form in ((P.POLICY_FILE, "stock"), (P.ACCELERATED_FILE, "accelerated")):
+        shutil.copy(os.path.join(trained["out"], "models", "tc", name), str(tmp_path / "swapped" / name))
+        with pytest.raises(P.ModelError, match=f"{name}: SHA-256 differs"):
+            P.load_policy(str(tmp_path / "swapped"), form=form)
     os.remove(card_path)
     with pytest.raises(P.ModelError, match="model card missing"):
         P.load_policy(bad)
