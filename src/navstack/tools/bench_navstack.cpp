@@ -1,4 +1,6 @@
-// bench_navstack [--map MAP_YAML] [--ticks N] [--expert]
+// bench_navstack [MAP_YAML] [--ticks N] [--expert]
+// MAP_YAML (first argument, or --map MAP_YAML): default worlds/maps/foyer.yaml, relative to
+// the current directory (run it from the repository root).
 // Times one Nav. Stack control tick (LayeredCostmap::update with a 1080-beam scan and 6
 // people + DwaPlanner::compute) in a closed loop on the foyer map: the robot follows a
 // Dijkstra path across the hall (unicycle integration under the acceleration limits) while
@@ -81,12 +83,13 @@ double percentile(std::vector<double> v, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string map_path = "/work/main/worlds/maps/foyer.yaml";
+  std::string map_path = "worlds/maps/foyer.yaml";
   int ticks = 600;
   bool expert = false;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
-    if (flag == "--map" && i + 1 < argc) map_path = argv[++i];
+    if (i == 1 && flag.rfind("--", 0) != 0) map_path = flag;
+    else if (flag == "--map" && i + 1 < argc) map_path = argv[++i];
     else if (flag == "--ticks" && i + 1 < argc) ticks = std::max(10, std::atoi(argv[++i]));
     else if (flag == "--expert") expert = true;
   }
