@@ -9,6 +9,17 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 set(DLN_WARNINGS -Wall -Wextra -Werror)
+
+# Build options. Without libtorch (DLN_WITH_TORCH=OFF) the simulator, planner, Nav. Stack,
+# recorder and their tests build as usual; the deep node then runs the stock policy files.
+option(DLN_WITH_POLICY_KERNELS "the C++ policy kernels (src/policy_kernels) and their tests" ON)
+option(DLN_WITH_TORCH "the TorchScript operator library over the kernels (needs libtorch-dev)" ON)
+option(DLN_PORTABLE_KERNELS "the kernels' portable scalar paths only, also on x86 (as on ARM)" OFF)
+if(DLN_WITH_TORCH AND NOT DLN_WITH_POLICY_KERNELS)
+  message(FATAL_ERROR "DLN_WITH_TORCH needs DLN_WITH_POLICY_KERNELS (the operators run the kernels)")
+endif()
+message(STATUS "deep_local_nav: policy kernels ${DLN_WITH_POLICY_KERNELS}, torch operators ${DLN_WITH_TORCH}, "
+               "portable kernels ${DLN_PORTABLE_KERNELS}, processor ${CMAKE_SYSTEM_PROCESSOR}")
 set(PYTHON_EXE /usr/bin/python3)
 
 find_package(PkgConfig REQUIRED)
@@ -25,7 +36,6 @@ target_link_libraries(dln_rosbag INTERFACE ${ROSBAG_STORAGE_LIB} ${TOPIC_TOOLS_L
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 pkg_check_modules(YAMLCPP REQUIRED IMPORTED_TARGET yaml-cpp)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -108,7 +118,9 @@ add_subdirectory(src/social_force)
 add_subdirectory(src/sim)
 add_subdirectory(src/planning)
 add_subdirectory(src/navstack)
-add_subdirectory(src/policy_kernels)
+if(DLN_WITH_POLICY_KERNELS)
+  add_subdirectory(src/policy_kernels)
+endif()
 add_subdirectory(src/recording)
 
 # ---- ROS nodes and tools -----------------------------------------------------------

@@ -48,7 +48,6 @@
   <!-- system libraries (rosdep keys) -->
   <depend>libode-dev</depend>
   <depend>libopencv-dev</depend>
-  <depend>eigen</depend>
   <depend>yaml-cpp</depend>
   <depend>libtorch-dev</depend>
 

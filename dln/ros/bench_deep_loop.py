@@ -158,6 +158,8 @@ def make_worker(args, log_dir):
     extra = {}
     if not args.no_pin and "controller_cpus" in inspect.signature(Worker).parameters:
         extra["controller_cpus"] = roslaunchless.controller_cpus()
+    if args.policy_form != "auto":
+        extra["policy_form"] = args.policy_form
     return Worker(log_dir, args.scenario, "foyer", 2.0, args.method, args.model_dir, **extra)
 
 
@@ -243,6 +245,8 @@ def main(argv=None):
     p.add_argument("--scenario", default=None, help="default: the first E6 test scenario")
     p.add_argument("--method", default="proposed", choices=["proposed", "gc", "tc"])
     p.add_argument("--model-dir", default=None)
+    p.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"),
+                   help="the deep node's ~policy_form (default auto: accelerated where its kernels load)")
     p.add_argument("--episodes", type=int, default=3)
     p.add_argument("--vs", default=None, metavar="TREE", help="another checkout to compare with, episode by "
                    "episode (one with the dln/ package layout; older checkouts are not supported)")

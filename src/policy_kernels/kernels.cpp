@@ -1,6 +1,14 @@
 #include "dln/policy_kernels/kernels.hpp"
 
+// The AVX2 / FMA / F16C paths exist on x86 only (chosen at run time by simd_available());
+// elsewhere (ARM: a Jetson, a Raspberry Pi), or with DLN_PORTABLE_KERNELS, the portable
+// scalar paths run, with the same results up to float summation order.
+#if (defined(__x86_64__) || defined(__i386__)) && !defined(DLN_PORTABLE_KERNELS)
+#define DLN_X86_SIMD 1
 #include <immintrin.h>
+#else
+#define DLN_X86_SIMD 0
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -169,6 +177,7 @@ void conv1d_k3_f43_scalar(const float* x, int c_in, int length, const float* u, 
   }
 }
 
+#if DLN_X86_SIMD
 // ---- AVX2 / FMA / F16C paths ------------------------------------------------------------
 
 DLN_SIMD inline float hsum(__m256 v) {
@@ -530,6 +539,30 @@ DLN_SIMD void stem_simd(const float* x, int length, const float* weight, const f
   }
 }
 
+#else  // not x86, or DLN_PORTABLE_KERNELS: the scalar paths only (simd_available() is false)
+
+void linear_f16_simd(const float* x, int rows, int in, const uint16_t* weight, const float* bias, int out, bool relu,
+                     float* y) {
+  linear_f16_scalar(x, rows, in, weight, bias, out, relu, y);
+}
+void linear_q8_simd(const float* x, int rows, int in, const int8_t* weight, const float* scales, const float* bias,
+                    int out, bool relu, float* y) {
+  linear_q8_scalar(x, rows, in, weight, scales, bias, out, relu, y);
+}
+void conv1d_k3_simd(const float* x, int c_in, int length, const float* weight, const float* bias, int c_out,
+                    const float* residual, bool relu, float* y) {
+  conv1d_k3_scalar(x, c_in, length, weight, bias, c_out, residual, relu, y);
+}
+void conv1d_k3_f43_simd(const float* x, int c_in, int length, const float* u, const float* bias, int c_out,
+                        const float* residual, bool relu, float* y) {
+  conv1d_k3_f43_scalar(x, c_in, length, u, bias, c_out, residual, relu, y);
+}
+void stem_simd(const float* x, int length, const float* weight, const float* bias, int c_out, float* y) {
+  stem_scalar(x, length, weight, bias, c_out, y);
+}
+
+#endif  // DLN_X86_SIMD
+
 }  // namespace
 
 uint16_t float_to_half(float value) {
@@ -579,11 +612,15 @@ float half_to_float(uint16_t bits) {
 }
 
 bool simd_available() {
+#if DLN_X86_SIMD
   static const bool available = [] {
     __builtin_cpu_init();
     return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c");
   }();
   return available;
+#else
+  return false;
+#endif
 }
 
 void linear_f16(const float* x, int rows, int in, const uint16_t* weight, const float* bias, int out, bool relu,
