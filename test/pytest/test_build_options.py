@@ -1,15 +1,16 @@
 """Build options: a build without libtorch and with the kernels' portable paths only
 (-DDLN_WITH_TORCH=OFF -DDLN_PORTABLE_KERNELS=ON, what an ARM robot computer without
 libtorch-dev gets) configures, builds the simulator, planner, Nav. Stack, recorder, nodes and
-their gtests, and passes those tests. Its own build folder (build/options_no_torch) is kept
+their gtests, and passes those tests. Its own build folder (build/options_portable) is kept
 between runs, so only the first run builds everything."""
 import json
 import os
+import re
 import subprocess
 
 from dln import REPO
 
-BUILD = os.path.join(os.environ.get("DLN_BUILD_DIR", os.path.join(REPO, "build")), "options_no_torch")
+BUILD = os.path.join(os.environ.get("DLN_BUILD_DIR", os.path.join(REPO, "build")), "options_portable")
 
 
 def run(argv, timeout, cwd=None):
@@ -28,6 +29,7 @@ def test_build_without_torch_and_with_portable_kernels_passes_its_tests():
         assert os.path.exists(os.path.join(BUILD, "bin", node)), node
     with open(os.path.join(BUILD, "compile_commands.json")) as f:
         commands = [c["command"] for c in json.load(f)]
-    assert commands and not [c for c in commands if "torch" in c], "a torch-free build compiled against torch"
+    against_torch = [c for c in commands if re.search(r"include/torch|libtorch|torch_cpu|\bc10\b", c)]
+    assert commands and not against_torch, against_torch[:1]
     test = run(["ctest", "--output-on-failure", "--timeout", "300"], 1800, cwd=BUILD)
     assert test.returncode == 0 and "100% tests passed" in test.stdout, test.stdout[-3000:]
