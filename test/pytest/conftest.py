@@ -15,6 +15,16 @@ if dln.REPO != os.path.dirname(os.path.dirname(HERE)):
                             "run the tests after `source scripts/env` of this checkout (scripts/test)")
 
 
+@pytest.fixture(scope="module")
+def master(tmp_path_factory):
+    """A real ROS master on a free 127.0.0.1 port for one test file (reaped after it)."""
+    from dln.ros.roslaunchless import Stack
+    stack = Stack(str(tmp_path_factory.mktemp("logs")))
+    stack.start_master()
+    yield stack
+    stack.close()
+
+
 @pytest.fixture(scope="session")
 def samples():
     """64 real samples of recorded expert episodes (dln/learning/dataset.py's arrays; 48 with >= 2

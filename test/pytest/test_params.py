@@ -13,7 +13,7 @@ import pytest
 from dln import REPO
 from dln import robot as R
 from dln.params import Param, ParamError, ParamTable
-from dln.ros.roslaunchless import BIN, Stack
+from dln.ros.roslaunchless import BIN
 
 CONFIG = os.path.join(REPO, "config")
 
@@ -102,14 +102,6 @@ NODES = {"sim_node": ["_scenario:=" + os.path.join(REPO, "test", "rostest", "sce
          "navstack_node": [], "global_planner_node": []}
 pytestmark_nodes = pytest.mark.skipif(not all(os.path.exists(os.path.join(BIN, n)) for n in NODES),
                                       reason="nodes not built")
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory):
-    stack = Stack(str(tmp_path_factory.mktemp("logs")))
-    stack.start_master()
-    yield stack
-    stack.close()
 
 
 _runs = iter(range(1_000_000))

@@ -6,7 +6,7 @@ import subprocess
 import pytest
 
 from dln import REPO
-from dln.ros.roslaunchless import BIN, Stack
+from dln.ros.roslaunchless import BIN
 
 GOOD = """map: foyer
 seed: 3
@@ -15,14 +15,6 @@ goal: [20.5, 16.6]
 """
 
 pytestmark = pytest.mark.skipif(not os.path.exists(os.path.join(BIN, "sim_node")), reason="sim_node not built")
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory):
-    stack = Stack(str(tmp_path_factory.mktemp("logs")))
-    stack.start_master()
-    yield stack
-    stack.close()
 
 
 def run_sim(master, scenario_path):
