@@ -89,7 +89,7 @@ double SocialCritic::score(const Rollout& rollout) const {
   const bool predict = config_.predict_people;
   const size_t people = threshold2_.size();
   double social = 0.0;
-  for (int k = 1; k <= rollout.steps(); ++k) {
+  for (int k = 1; people > 0 && k <= rollout.steps(); ++k) {
     const RolloutPose& pose = rollout.poses[static_cast<size_t>(k - 1)];
     const size_t kk = predict ? static_cast<size_t>(k - 1) : 0;
     double sc = 0.0;

@@ -67,9 +67,12 @@ RolloutGenerator::Turn RolloutGenerator::turn(double w) const {
 bool RolloutGenerator::roll(const Turn& turn, double v, Rollout* out) const {
   const LayeredCostmap& cm = *cm_;
   const double dt = config_.sim_step;
+  const double cw = turn.cw, sw = turn.sw;
+  const float free_d2 = free_d2_;
   out->v = v;
   out->w = turn.w;
-  out->poses.clear();
+  out->poses.resize(static_cast<size_t>(turn.steps));
+  RolloutPose* pose = out->poses.data();
   double x = robot_.x, y = robot_.y;
   double c = c0_, s = s0_, ch = turn.ch, sh = turn.sh;
   // headings advanced by the rotation matrix of w * dt (the midpoint heading for the step's
@@ -77,16 +80,16 @@ bool RolloutGenerator::roll(const Turn& turn, double v, Rollout* out) const {
   for (int k = 1; k <= turn.steps; ++k) {
     x += v * dt * ch;
     y += v * dt * sh;
-    double t = ch * turn.cw - sh * turn.sw;
-    sh = sh * turn.cw + ch * turn.sw;
+    double t = ch * cw - sh * sw;
+    sh = sh * cw + ch * sw;
     ch = t;
-    t = c * turn.cw - s * turn.sw;
-    s = s * turn.cw + c * turn.sw;
+    t = c * cw - s * sw;
+    s = s * cw + c * sw;
     c = t;
     const int idx = cm.windowIndex(x, y);
     if (idx < 0) return false;
-    if (cm.distance2Cells(idx) < free_d2_ && footprint_.collides(cm, x, y, c, s)) return false;
-    out->poses.push_back({x, y, c, s, idx});
+    if (cm.distance2Cells(idx) < free_d2 && footprint_.collides(cm, x, y, c, s)) return false;
+    *pose++ = {x, y, c, s, idx};
   }
   return true;
 }

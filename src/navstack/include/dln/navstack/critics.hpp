@@ -156,16 +156,20 @@ class CriticSet {
   void prepare(const CriticContext& context) {
     for (TrajectoryCritic* critic : critics()) critic->prepare(context);
   }
-  bool admits(const Rollout& rollout) const {
-    for (const TrajectoryCritic* critic : critics())
-      if (!critic->admits(rollout)) return false;
-    return true;
+  // The per-rollout calls name the members (final classes: direct calls, no virtual dispatch
+  // in the planner's inner loop).
+  bool admits(const Rollout& r) const {
+    return path_.admits(r) && goal_.admits(r) && obstacle_.admits(r) && social_.admits(r) && speed_.admits(r) &&
+           twirling_.admits(r);
   }
   // The sum of the terms, left to right in the fixed order.
-  double score(const Rollout& rollout) const {
-    const auto list = critics();
-    double sum = list[0]->score(rollout);
-    for (size_t i = 1; i < kCount; ++i) sum += list[i]->score(rollout);
+  double score(const Rollout& r) const {
+    double sum = path_.score(r);
+    sum += goal_.score(r);
+    sum += obstacle_.score(r);
+    sum += social_.score(r);
+    sum += speed_.score(r);
+    sum += twirling_.score(r);
     return sum;
   }
 

@@ -76,7 +76,7 @@ class RolloutGenerator {
   void prepare(const LayeredCostmap& cm, const Pose2& robot);
   Turn turn(double w) const;
   // Rolls (v, turn.w) out into *out; false when a pose leaves the window or the footprint
-  // collides there.
+  // collides there (*out's poses are then incomplete).
   bool roll(const Turn& turn, double v, Rollout* out) const;
   // Appends the rollout of (v, w) as map-frame poses (the chosen command's trajectory, the
   // robot's pose first).
