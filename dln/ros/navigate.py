@@ -94,7 +94,6 @@ def run_robot(args):
         try:
             _, card = P.load_policy(args.model_dir or os.path.join(REPO, "models", args.method), method=args.method,
                                     form=args.policy_form)
-            print(f"navigate: policy: {P.describe_loaded(card)}", flush=True)
         except P.ModelError as e:
             return fail(str(e))
     out = os.path.abspath(args.out or os.path.join(REPO, "results", "robot"))
@@ -113,6 +112,8 @@ def run_robot(args):
             stack.env["ROS_MASTER_URI"] = uri
         print(f"navigate: robot mode on {stack.uri}; map {args.map}; method {args.method}"
               + (f"; remaps {' '.join(args.remap)}" if args.remap else ""), flush=True)
+        if deep:
+            print(f"navigate: policy: {P.describe_loaded(card)}", flush=True)
         stack.node("map_server", "map_server_node", {"map": args.map}, remaps)
         stack.node("global_planner", "global_planner_node", {}, remaps)
         if deep:
