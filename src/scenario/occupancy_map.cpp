@@ -53,6 +53,56 @@ std::string readTextFile(const std::string& path) {
 }
 }  // namespace detail
 
+namespace {
+
+// The map's image, 8 bits per channel, grey, RGB or RGBA; ScenarioError(file, "image") else.
+cv::Mat readMapImage(const std::string& file, const std::string& image_path) {
+  cv::Mat img;
+  try {
+    img = cv::imread(image_path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    fail(file, "image", "cannot decode " + image_path + ": " + e.what());
+  }
+  if (img.empty()) fail(file, "image", "cannot decode image " + image_path);
+  if (img.depth() != CV_8U) {
+    fail(file, "image", "unsupported pixel depth in " + image_path + " (need 8 bits per channel)");
+  }
+  const int channels = img.channels();
+  if (channels != 1 && channels != 3 && channels != 4) {
+    fail(file, "image", "unsupported channel count " + std::to_string(channels) + " in " + image_path);
+  }
+  return img;
+}
+
+// map_server's trinary mode: a pixel's occupancy probability (its mean colour, negated or
+// not) above occ_th is occupied, below free_th free, else unknown; image row 0 is the top.
+void rasterize(const cv::Mat& img, bool negate, double occ_th, double free_th, OccupancyMap& map) {
+  const int channels = img.channels();
+  map.width = img.cols;
+  map.height = img.rows;
+  map.data.assign(static_cast<size_t>(map.width) * map.height, OccupancyMap::kUnknown);
+  const int colour_channels = channels == 1 ? 1 : 3;  // alpha is ignored (trinary mode)
+  for (int img_row = 0; img_row < img.rows; ++img_row) {
+    const uint8_t* px = img.ptr<uint8_t>(img_row);
+    const int row = map.height - 1 - img_row;  // image top = highest y
+    for (int col = 0; col < img.cols; ++col) {
+      int sum = 0;
+      for (int ch = 0; ch < colour_channels; ++ch) sum += px[col * channels + ch];
+      const double value = static_cast<double>(sum) / colour_channels;
+      const double p = negate ? value / 255.0 : (255.0 - value) / 255.0;
+      int8_t cell = OccupancyMap::kUnknown;
+      if (p > occ_th) {
+        cell = OccupancyMap::kOccupied;
+      } else if (p < free_th) {
+        cell = OccupancyMap::kFree;
+      }
+      map.data[static_cast<size_t>(row) * map.width + col] = cell;
+    }
+  }
+}
+
+}  // namespace
+
 OccupancyMap loadMap(const std::string& yaml_path) {
   const std::string& file = yaml_path;
   const YAML::Node root = detail::parseYaml(detail::readTextFile(yaml_path), file);
@@ -110,42 +160,7 @@ OccupancyMap loadMap(const std::string& yaml_path) {
     fail(file, "image", "image file not found: " + map.image_path);
   }
 
-  cv::Mat img;
-  try {
-    img = cv::imread(map.image_path, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    fail(file, "image", "cannot decode " + map.image_path + ": " + e.what());
-  }
-  if (img.empty()) fail(file, "image", "cannot decode image " + map.image_path);
-  if (img.depth() != CV_8U) {
-    fail(file, "image", "unsupported pixel depth in " + map.image_path + " (need 8 bits per channel)");
-  }
-  const int channels = img.channels();
-  if (channels != 1 && channels != 3 && channels != 4) {
-    fail(file, "image", "unsupported channel count " + std::to_string(channels) + " in " + map.image_path);
-  }
-
-  map.width = img.cols;
-  map.height = img.rows;
-  map.data.assign(static_cast<size_t>(map.width) * map.height, OccupancyMap::kUnknown);
-  const int colour_channels = channels == 1 ? 1 : 3;  // alpha is ignored (trinary mode)
-  for (int img_row = 0; img_row < img.rows; ++img_row) {
-    const uint8_t* px = img.ptr<uint8_t>(img_row);
-    const int row = map.height - 1 - img_row;  // image top = highest y
-    for (int col = 0; col < img.cols; ++col) {
-      int sum = 0;
-      for (int ch = 0; ch < colour_channels; ++ch) sum += px[col * channels + ch];
-      const double value = static_cast<double>(sum) / colour_channels;
-      const double p = negate ? value / 255.0 : (255.0 - value) / 255.0;
-      int8_t cell = OccupancyMap::kUnknown;
-      if (p > occ_th) {
-        cell = OccupancyMap::kOccupied;
-      } else if (p < free_th) {
-        cell = OccupancyMap::kFree;
-      }
-      map.data[static_cast<size_t>(row) * map.width + col] = cell;
-    }
-  }
+  rasterize(readMapImage(file, map.image_path), negate, occ_th, free_th, map);
   return map;
 }
 
