@@ -1,4 +1,5 @@
-"""The deployed form of a trained network: what models/*/policy.pt holds.
+"""The accelerated form of a trained network (models/*/policy_accelerated.pt), and the way back
+to a stock float32 model from it (stock_from_deployed).
 
 At batch 1 (the robot) the policies are memory-bound: 4.6 M linear weights, 17.6 MB in
 float32, stream from memory on every call (this CPU's L3 holds 8 MB), and torch runs the
