@@ -200,7 +200,7 @@ void ParamTable::setDouble(const std::string& source, const std::string& name, d
     fail(source, name, formatDouble(v) + " is out of range [" + formatDouble(e.min) + ", " + formatDouble(e.max) + "]");
   if (e.setter) {
     e.setter(v);
-    const_cast<Entry&>(e).setter_value = v;
+    entries_.at(name).setter_value = v;  // what describe() prints
   } else {
     *e.d = v;
   }
