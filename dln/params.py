@@ -102,9 +102,9 @@ class ParamTable:
         return values
 
     def load_ros(self, values, node_name, get_param_names, get_param):
-        """Applies the ROS private parameters of `node_name` ('/navstack') over `values`: every
-        one must be a parameter of the table (ignoring those in `values`' own keys is not done:
-        an unknown private parameter is an error)."""
+        """Applies the ROS private parameters of `node_name` ('/deep_nav') over `values`; each
+        must be a parameter of the table (an unknown one is a ParamError). The caller leaves out
+        the names it reads itself (e.g. ~params_file)."""
         prefix = node_name.rstrip("/") + "/"
         for full in get_param_names():
             if full.startswith(prefix):

@@ -208,7 +208,7 @@ def write_forms(stock, accelerated, method: str, out_dir: str, args, card: dict,
         "parity_batch1_samples": int(min(BATCH1_PARITY_SAMPLES, args[0].shape[0])),
         "torch_version": torch.__version__,
     })
-    for old in ("file_bytes_accelerated", "deploy_format", "parity_max_abs_diff"):
+    for old in ("deploy_format", "parity_max_abs_diff"):   # version-1 fields, now under "accelerated"
         card.pop(old, None)
     _write_card(out_dir, card)
     return card
