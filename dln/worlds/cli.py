@@ -1,7 +1,7 @@
 """Command line of the scenario tools (run through scripts/scenarios).
 
     scenarios list
-    scenarios generate --suite E4 --split test [--out DIR] [--limit N]
+    scenarios generate --suite E4 --split test [--out DIR] [--limit N]   (split: train, test, val)
     scenarios render SCENARIO.yaml [--out FILE.png]
 """
 import argparse
@@ -24,29 +24,45 @@ def _rel(path):
 
 def cmd_list(args):
     s = generator.suites()
-    print("%-5s %-6s %4s %4s %4s %6s %5s  %s" % ("suite", "map", "G", "SP", "MP", "train",
-                                                   "test", "seeds"))
-    for name, v in s.items():
+    print("%-5s %-6s %4s %4s %4s %6s %5s %4s  %s" % ("suite", "map", "G", "SP", "MP", "train",
+                                                       "test", "val", "seeds"))
+
+    def seed_ranges(name):
         seeds = []
         for split in generator.SPLITS:
             split_seeds = generator.suite_seeds(name, split)
             if split_seeds:
                 seeds.append("%s %d-%d" % (split, split_seeds[0], split_seeds[-1]))
-        print("%-5s %-6s %4d %4d %4d %6d %5d  %s" % (
+        return ", ".join(seeds)
+
+    for name in s:
+        v = generator.suite_info(name)
+        print("%-5s %-6s %4d %4d %4d %6d %5d %4d  %s" % (
             name, v["map"], v["obstacles"], v["static_people"], v["moving_people"],
-            v["train"], v["test"], ", ".join(seeds)))
-    print("total: %d train, %d test scenarios" % (sum(v["train"] for v in s.values()),
-                                                  sum(v["test"] for v in s.values())))
+            v["train"], v["test"], v["val"], seed_ranges(name)))
+    print("total: %d train, %d test, %d val scenarios" % tuple(
+        sum(generator.suite_info(n)[split] for n in s) for split in ("train", "test", "val")))
     for name, v in generator.recovery_suites().items():
         train = generator.suite_seeds(name, "train")
         print("recovery suite %s (not in Table I, training only): %s layouts, start next to an obstacle; "
               "%d train scenarios, seeds %d-%d" % (name, v["base"], len(train), train[0], train[-1]))
+    for name in generator.validation_suites():
+        v = generator.suite_info(name)
+        print("validation suite %s (not in Table I, tuning and choosing only): map %s, %d obstacles, "
+              "%d standing, %d walking; %d val scenarios, seeds %s"
+              % (name, v["map"], v["obstacles"], v["static_people"], v["moving_people"], v["val"],
+                 seed_ranges(name).replace("val ", "")))
     return 0
 
 
 def cmd_generate(args):
-    names = list(generator.suites()) if args.suite == "all" else [args.suite]
-    known = list(generator.suites()) + list(generator.recovery_suites())
+    known = list(generator.suites()) + list(generator.recovery_suites()) + list(generator.validation_suites())
+    if args.suite == "all":     # Table I, and the validation suites for the val split
+        names = list(generator.suites())
+        if args.split == "val":
+            names += list(generator.validation_suites())
+    else:
+        names = [args.suite]
     for suite in names:
         if suite not in known:
             print("%s: error: unknown suite %r (known: %s, all)"
@@ -60,7 +76,7 @@ def cmd_generate(args):
         if args.limit is not None:
             seeds = seeds[:max(args.limit, 0)]
         if not seeds:
-            print("%s %s: no scenarios (Table I lists %d)"
+            print("%s %s: no scenarios (suites.yaml lists %d)"
                   % (suite, args.split, generator.suite_info(suite)[args.split]))
             continue
         t0 = time.time()
@@ -90,13 +106,16 @@ def cmd_render(args):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog=PROG, description="Scenario suites of deep_local_nav "
-                                 "(paper Table I): list, generate, render.")
+                                 "(paper Table I, plus validation splits and suites): list, "
+                                 "generate, render.")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("list", help="print the suites with their counts and seeds")
     p.set_defaults(fn=cmd_list)
     p = sub.add_parser("generate", help="write one YAML per scenario of a suite's split")
-    p.add_argument("--suite", required=True, help="E1..E7, or all")
-    p.add_argument("--split", required=True, choices=generator.SPLITS)
+    p.add_argument("--suite", required=True, help="E1..E7, R4, V7, or all (E1..E7; with --split val "
+                   "also V7)")
+    p.add_argument("--split", required=True, choices=generator.SPLITS,
+                   help="train, test (Table I's counts) or val (tuning and choosing only)")
     p.add_argument("--out", help="output folder (default worlds/generated/<suite>_<split>/)")
     p.add_argument("--limit", type=int, help="only the first N scenarios")
     p.set_defaults(fn=cmd_generate)

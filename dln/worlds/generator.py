@@ -1,7 +1,7 @@
 """Deterministic scenario generator for the suites of worlds/suites/suites.yaml (paper Table I).
 
     generate(suite, seed)            -> scenario dict (the schema of docs/scenarios.md)
-    generate_suite(suite, split)     -> list of scenario dicts, split "train" or "test"
+    generate_suite(suite, split)     -> list of scenario dicts, split "train", "test" or "val"
     write_scenario(scenario, path)   /  write_scenarios(scenarios, out_dir) -> paths
     load_scenario(path)              -> validated scenario dict (ScenarioError if bad)
     robot_route(scenario)            -> the robot's shortest route (N x 2 array, metres)
@@ -79,7 +79,7 @@ RECOVERY_CLEAR = 0.08        # m, ... and to every other obstacle
 RECOVERY_HEADING = 1.2       # rad, yaw within this of the direction to the obstacle
 RECOVERY_PEOPLE = 1.2        # m, start to static people and to walking segments
 RECOVERY_WALL = 0.55         # m, start to the nearest wall (the box's half diagonal + 0.1)
-SPLITS = ("train", "test")
+SPLITS = ("train", "test", "val")   # val: choosing and tuning only, never trained or reported on
 
 SCENARIO_KEYS = ("name", "suite", "map", "seed", "time_limit", "start", "goal",
                  "obstacles", "people")
@@ -95,7 +95,63 @@ class ScenarioError(Exception):
 @functools.lru_cache(maxsize=None)
 def _suites_file():
     with open(SUITES_FILE) as f:
-        return yaml.safe_load(f)
+        data = yaml.safe_load(f)
+    _check_suites_file(data)
+    return data
+
+
+def _suites_where():
+    rel = os.path.relpath(SUITES_FILE, REPO)
+    return SUITES_FILE if rel.startswith("..") else rel
+
+
+def _check_suites_file(data):
+    """The seeds block and every suite's split counts; the splits of a suite must never share
+    a seed. ScenarioError naming the file and field otherwise."""
+    where = _suites_where()
+
+    def bad(field, why):
+        raise ScenarioError("%s: %s: %s" % (where, field, why))
+
+    def count(v):
+        return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+    if not isinstance(data, dict) or not isinstance(data.get("suites"), dict):
+        bad("suites", "missing or not a mapping")
+    seeds = data.get("seeds")
+    if not isinstance(seeds, dict):
+        bad("seeds", "missing or not a mapping")
+    for split in SPLITS:
+        entry = seeds.get(split)
+        first = entry.get("first_seed") if isinstance(entry, dict) else None
+        if not count(first):
+            bad("seeds.%s.first_seed" % split, "must be an integer >= 0")
+    blocks = [("suites", data["suites"])]
+    for block in ("recovery_suites", "validation_suites"):
+        v = data.get(block)
+        if v is not None and not isinstance(v, dict):
+            bad(block, "must be a mapping")
+        blocks.append((block, v or {}))
+    seen = {}
+    for block, entries in blocks:
+        for name, v in entries.items():
+            if name in seen:
+                bad("%s.%s" % (block, name), "suite already defined in %s" % seen[name])
+            seen[name] = block
+            if not isinstance(v, dict):
+                bad("%s.%s" % (block, name), "must be a mapping")
+            ranges = []
+            for split in SPLITS:
+                n = v.get(split, 0)
+                if not count(n):
+                    bad("%s.%s.%s" % (block, name, split), "must be an integer >= 0")
+                first = int(seeds[split]["first_seed"])
+                for other, a, b in ranges:
+                    if n and a < first + n and first < b:
+                        bad("%s.%s.%s" % (block, name, split), "seeds %d-%d overlap the %s seeds %d-%d"
+                            % (first, first + n - 1, other, a, b - 1))
+                if n:
+                    ranges.append((split, first, first + n))
 
 
 def suites():
@@ -110,33 +166,50 @@ def recovery_suites():
     return {k: dict(v) for k, v in (_suites_file().get("recovery_suites") or {}).items()}
 
 
+def validation_suites():
+    """Suites that are not in the paper and have only a val split (docs/scenarios.md): V7,
+    E7's counts on the office map, for tuning planners and controllers and for choosing
+    learned policies; nothing is trained or reported on them."""
+    return {k: dict(v) for k, v in (_suites_file().get("validation_suites") or {}).items()}
+
+
 def suite_info(suite):
-    """The suite's entry; a recovery suite gets its base suite's counts and map, plus its
-    own train/test counts and ``start: near_obstacle``."""
+    """The suite's entry, with a count for every split (0 when the file gives none); a
+    recovery suite gets its base suite's counts and map, plus its own split counts and
+    ``start: near_obstacle``."""
     s = suites()
+    v = validation_suites()
     if suite in s:
-        return s[suite]
-    r = recovery_suites()
-    if suite in r:
+        info = s[suite]
+    elif suite in v:
+        info = v[suite]
+    else:
+        r = recovery_suites()
+        if suite not in r:
+            raise KeyError("unknown suite %r (known: %s)" % (suite, ", ".join(list(s) + list(r) + list(v))))
         base = r[suite]["base"]
         if base not in s:
             raise KeyError("recovery suite %r: unknown base suite %r" % (suite, base))
         info = dict(s[base])
+        info.update({split: 0 for split in SPLITS})     # the base suite's splits are not its own
         info.update(r[suite])
         info["start"] = "near_obstacle"
-        return info
-    raise KeyError("unknown suite %r (known: %s)" % (suite, ", ".join(list(s) + list(r))))
+    for split in SPLITS:
+        info.setdefault(split, 0)
+    return info
 
 
 def suite_seeds(suite, split):
-    """The seeds of a split of a suite: first_seed + i, i < count."""
+    """The seeds of a split of a suite: first_seed + i, i < count (suites.yaml's seeds
+    block: train 0.., test 100000.., val 200000..)."""
     if split not in SPLITS:
-        raise KeyError("unknown split %r (train or test)" % split)
+        raise KeyError("unknown split %r (%s)" % (split, ", ".join(SPLITS)))
     first = int(_suites_file()["seeds"][split]["first_seed"])
     return [first + i for i in range(int(suite_info(suite)[split]))]
 
 
 def scenario_name(suite, split, index):
+    """<suite>_<split>_<index:05d>, e.g. E4_val_00003 (seed 200003)."""
     return "%s_%s_%05d" % (suite, split, index)
 
 

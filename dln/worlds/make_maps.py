@@ -147,7 +147,106 @@ def lab():
     return c
 
 
-MAPS = {"foyer": foyer, "lab": lab}
+# Doors of the office, (name, x0, y0, x1, y1): the opening cut through a 0.2 m wall; the
+# longer side is its clear width. Every one is 1.1 m or wider (1.05 m is the narrowest the
+# robot's centre can pass with the generator's 0.5 m inflation at 0.05 m cells), so each
+# is a route (checked by test/pytest/test_worlds.py).
+OFFICE_DOORS = [
+    ("W1", 5.0, 5.0, 5.2, 6.2),         # open-plan office W <-> west corridor (1.2 m)
+    ("W2", 5.0, 9.8, 5.2, 11.0),        # open-plan office W <-> west corridor (1.2 m)
+    ("S1", 7.8, 4.2, 8.9, 4.4),         # office S1 (1.1 m)
+    ("S1-S2", 9.8, 2.4, 10.0, 3.5),     # office S1 <-> kitchen S2 (1.1 m)
+    ("S2", 11.6, 4.2, 12.8, 4.4),       # kitchen S2 (1.2 m)
+    ("S3", 15.4, 4.2, 16.5, 4.4),       # office S3 (1.1 m)
+    ("N1a", 6.0, 12.0, 7.8, 12.2),      # seminar room N1, double door (1.8 m)
+    ("N1b", 9.4, 12.0, 10.6, 12.2),     # seminar room N1 (1.2 m)
+    ("N2", 12.6, 12.0, 13.7, 12.2),     # office N2 (1.1 m)
+    ("N3", 17.2, 12.0, 18.3, 12.2),     # print and store room N3 (1.1 m)
+    ("N3-M", 19.2, 14.0, 19.4, 15.1),   # N3 <-> meeting room M (1.1 m)
+    ("M", 20.0, 11.0, 21.2, 11.2),      # lobby L <-> meeting room M (1.2 m)
+    ("L", 19.2, 6.6, 19.4, 9.6),        # lobby L <-> east corridor, open (3.0 m)
+]
+
+
+def office():
+    """Office floor: a 1.8 m ring corridor around two service cores, rooms on all sides.
+
+    24.0 x 16.0 m inside 0.2 m walls. The corridor rings the cores (lifts, stairs, WCs;
+    a 1.6 m passage between them, a lift lobby recess) and has a water cooler; west of it an
+    open-plan office W (desk rows and islands), south an office S1, a kitchen S2 and an
+    office S3, north a seminar room N1, an office N2 and a print and store room N3, east
+    a lobby L (reception desk, sofas, a column, a planter) open to the corridor and a
+    meeting room M. Doors (OFFICE_DOORS) are 1.1-1.2 m, one 1.8 m double door; aisles
+    that lead somewhere are 1.1 m or wider.
+    """
+    c = Canvas(24.4, 16.4)          # 488 x 328 cells
+    t = 0.2
+    c.outer_walls(t)                # inside: x in [0.2, 24.2], y in [0.2, 16.2]
+    # Ring corridor: x in [5.2, 19.2], y in [4.4, 12.0] around the cores.
+    c.box(5.0, 0.2, 5.2, 16.2)      # wall W | corridor and rooms
+    c.box(19.2, 0.2, 19.4, 16.2)    # wall corridor and rooms | L, M
+    c.box(5.2, 4.2, 19.2, 4.4)      # corridor wall, south
+    c.box(5.2, 12.0, 19.2, 12.2)    # corridor wall, north
+    c.box(7.0, 6.2, 11.4, 10.2)     # core A (lifts, stairs)
+    c.box(13.0, 6.2, 17.4, 10.2)    # core B (WCs, shafts)
+    c.box(8.2, 9.0, 10.6, 10.2, value=False)    # lift lobby recess, open to the north
+    c.box(9.8, 0.2, 10.0, 4.2)      # wall S1 | S2
+    c.box(14.4, 0.2, 14.6, 4.2)     # wall S2 | S3
+    c.box(11.0, 12.2, 11.2, 16.2)   # wall N1 | N2
+    c.box(15.0, 12.2, 15.2, 16.2)   # wall N2 | N3
+    c.box(19.4, 11.0, 24.2, 11.2)   # wall L | M
+    for _name, x0, y0, x1, y1 in OFFICE_DOORS:
+        if x1 - x0 > y1 - y0:       # in a wall along x: cut 0.1 m beyond it on both sides
+            c.box(x0, y0 - 0.1, x1, y1 + 0.1, value=False)
+        else:
+            c.box(x0 - 0.1, y0, x1 + 0.1, y1, value=False)
+    c.box(17.4, 8.6, 17.8, 9.0)     # water cooler in the east corridor (1.4 m left)
+    # Open-plan office W: desk rows on the west wall, three double-desk islands, cabinets.
+    for y0, y1 in ((0.8, 3.2), (4.2, 6.6), (8.0, 10.4), (12.4, 14.8)):
+        c.box(0.2, y0, 1.0, y1)
+    for y0, y1 in ((1.4, 3.8), (6.8, 9.0), (12.0, 14.4)):
+        c.box(2.2, y0, 3.6, y1)
+    c.box(2.0, 15.6, 4.4, 16.2)
+    # Office S1: two desks, a cabinet, a round table.
+    c.box(5.6, 0.2, 7.6, 1.0)
+    c.box(5.2, 2.2, 6.0, 3.8)
+    c.box(8.4, 0.2, 9.8, 0.8)
+    c.circle(7.8, 2.3, 0.45)
+    # Kitchen S2: an L-shaped counter, a fridge, a round table.
+    c.box(10.0, 0.2, 14.4, 0.8)
+    c.box(13.8, 0.8, 14.4, 2.6)
+    c.box(13.7, 3.4, 14.4, 4.2)
+    c.circle(11.6, 2.2, 0.4)
+    # Office S3: an L-shaped desk, a desk on the west wall, a round table.
+    c.box(17.0, 0.2, 19.2, 1.0)
+    c.box(18.4, 1.0, 19.2, 3.0)
+    c.box(14.6, 0.6, 15.4, 2.6)
+    c.circle(17.0, 2.6, 0.5)
+    # Seminar room N1: a conference table and a lectern.
+    c.box(6.6, 13.6, 9.6, 14.8)
+    c.box(10.2, 15.2, 10.8, 15.8)
+    # Office N2: a desk on the north wall, one on the east wall, a shelf on the west wall.
+    c.box(11.2, 15.4, 13.2, 16.2)
+    c.box(14.2, 13.0, 15.0, 15.0)
+    c.box(11.2, 12.2, 11.6, 14.6)
+    # Print and store room N3: wall shelving, a free-standing shelf, a printer.
+    c.box(15.2, 12.6, 15.8, 16.2)
+    c.box(16.9, 13.4, 17.3, 16.2)
+    c.box(18.2, 15.4, 19.2, 16.2)
+    # Meeting room M: a table.
+    c.box(20.8, 12.8, 22.8, 14.6)
+    # Lobby L: reception desk, sofas on the east and south walls, coffee table, column, planter.
+    c.box(21.8, 7.6, 23.6, 8.3)
+    c.box(23.4, 2.0, 24.2, 4.4)
+    c.box(21.0, 0.2, 23.0, 0.9)
+    c.circle(21.8, 3.2, 0.4)
+    c.circle(22.4, 5.4, 0.3)
+    c.circle(23.6, 10.4, 0.4)
+    return c
+
+
+MAPS = {"foyer": foyer, "lab": lab, "office": office}
+DOORS = {"office": OFFICE_DOORS}
 
 
 def write_pgm(path, img, comment):

@@ -1,5 +1,6 @@
-"""Tests of the simulated worlds: maps, suites (paper Table I), the scenario generator,
-the renderer and the scripts/scenarios command line.
+"""Tests of the simulated worlds: maps, suites (paper Table I, the val splits and the
+validation suite V7), the scenario generator, the renderer and the scripts/scenarios
+command line.
 
     source scripts/env && /usr/bin/python3 -m pytest test/pytest/test_worlds.py
 
@@ -17,10 +18,12 @@ import yaml
 
 from dln import REPO
 from dln.worlds import generator as gen
+from dln.worlds import make_maps
 
 MAPS = {  # name: (width cells, height cells, inside width m, inside height m)
     "foyer": (512, 412, 25.0, 20.0),
     "lab": (408, 308, 20.0, 15.0),
+    "office": (488, 328, 24.0, 16.0),
 }
 TABLE_I = {  # suite: (map, G, SP, MP, train, test)
     "E1": ("foyer", 8, 0, 0, 42, 0),
@@ -31,6 +34,12 @@ TABLE_I = {  # suite: (map, G, SP, MP, train, test)
     "E6": ("foyer", 8, 3, 3, 0, 50),
     "E7": ("lab", 8, 3, 3, 0, 50),
 }
+VAL = {"E1": 20, "E2": 20, "E3": 20, "E4": 20, "E5": 0, "E6": 0, "E7": 0}   # val split of Table I's suites
+VALIDATION = {  # validation-only suites: (map, G, SP, MP, train, test, val)
+    "V7": ("office", 8, 3, 3, 0, 0, 50),
+}
+COUNTS = {**{k: v[:4] for k, v in TABLE_I.items()}, **{k: v[:4] for k, v in VALIDATION.items()}}
+ALL_SUITES = list(TABLE_I) + ["R4"] + list(VALIDATION)
 # points that must be reachable by the robot: the middle of every room and area
 PROBES = {
     "foyer": [(12.8, 10.0), (2.0, 12.0), (1.5, 8.5), (2.5, 15.6), (12.8, 1.2), (24.5, 14.0),
@@ -39,13 +48,19 @@ PROBES = {
             (12.3, 5.3), (16.0, 7.0), (16.4, 3.7), (19.5, 2.0), (0.9, 9.9), (3.0, 14.2),
             (5.1, 11.8), (10.0, 9.6), (10.1, 13.0), (10.0, 14.4), (15.0, 9.6),
             (18.0, 10.4), (16.2, 13.2)],
+    "office": [(4.3, 8.0), (1.6, 11.5), (3.0, 15.0), (1.6, 0.8), (6.1, 8.2), (12.2, 5.3),
+               (12.2, 8.2), (12.2, 11.1), (18.3, 6.0), (9.4, 9.6), (7.0, 3.3), (12.6, 3.2),
+               (16.0, 3.6), (16.2, 1.5), (8.1, 12.9), (8.1, 15.5), (13.0, 13.5), (18.2, 13.5),
+               (16.35, 15.0), (20.1, 13.7), (21.8, 15.4), (21.0, 8.1), (21.0, 2.0),
+               (23.0, 9.5), (22.8, 1.6)],
 }
 SAMPLE = 10   # scenarios per (suite, split) checked in detail
 
 
 def _split_names():
-    return [(s, sp) for s, v in TABLE_I.items() for sp, n in (("train", v[4]), ("test", v[5]))
-            if n > 0]
+    names = [(s, sp) for s, v in TABLE_I.items()
+             for sp, n in (("train", v[4]), ("test", v[5]), ("val", VAL[s])) if n > 0]
+    return names + [(s, "val") for s in VALIDATION]
 
 
 @pytest.fixture(scope="session")
@@ -118,6 +133,47 @@ def test_free_space_admits_robot(name):
         assert grid.main[iy, ix], "%s: (%.1f, %.1f) not reachable by the robot" % (name, x, y)
 
 
+def test_office_doors_are_routes():
+    """Every door of the office has its stated clear width (1.1 m or more, 1.05 m being the
+    narrowest the robot's centre passes with the 0.5 m inflation at 0.05 m cells), and the
+    robot's centre can go straight through it, from 0.6 m before the wall to 0.6 m after."""
+    grid = gen.load_map("office")
+    doors = make_maps.DOORS["office"]
+    assert len(doors) == 13
+    for name, x0, y0, x1, y1 in doors:
+        along_x = x1 - x0 > y1 - y0
+        width = (x1 - x0) if along_x else (y1 - y0)
+        assert 1.1 - 1e-9 <= width <= 3.0, name
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        # clear width: the free run of cells along the wall's centre line through the door
+        t = np.arange(-2.0, 2.0 + 1e-9, grid.res / 2)
+        pts = np.stack([cx + t, np.full_like(t, cy)] if along_x else [np.full_like(t, cx), cy + t], axis=1)
+        ix, iy = grid.cells(pts)
+        free = grid.free[iy, ix]
+        mid = len(t) // 2
+        lo, hi = mid, mid
+        while lo > 0 and free[lo - 1]:
+            lo -= 1
+        while hi < len(t) - 1 and free[hi + 1]:
+            hi += 1
+        cells = len(set(zip(ix[lo:hi + 1].tolist(), iy[lo:hi + 1].tolist())))
+        assert abs(cells * grid.res - width) < 1e-6, (name, cells * grid.res, width)
+        assert width >= 2 * gen.INFLATION + grid.res
+        # straight through, perpendicular to the wall, inside the robot's main region
+        s = np.arange(-0.6, 0.6 + 1e-9, grid.res / 2)
+        pts = np.stack([np.full_like(s, cx), cy + s] if along_x else [cx + s, np.full_like(s, cy)], axis=1)
+        ix, iy = grid.cells(pts)
+        assert grid.main[iy, ix].all(), "office: door %s does not admit the robot" % name
+
+
+def test_office_is_neither_lab_nor_foyer():
+    office = gen.load_map("office")
+    for other in ("lab", "foyer"):
+        g = gen.load_map(other)
+        h, w = min(g.h, office.h), min(g.w, office.w)
+        assert (g.occ[:h, :w] != office.occ[:h, :w]).mean() > 0.1
+
+
 # ----------------------------------------------------------------------------- suites
 
 def test_suite_counts_match_table_1():
@@ -129,18 +185,64 @@ def test_suite_counts_match_table_1():
                 v["train"], v["test"]) == (m, g, sp, mp, tr, te), name
         assert len(gen.suite_seeds(name, "train")) == tr
         assert len(gen.suite_seeds(name, "test")) == te
+        assert len(gen.suite_seeds(name, "val")) == VAL[name]
     assert sum(v[4] for v in TABLE_I.values()) == 1446
 
 
-@pytest.mark.parametrize("suite", sorted(TABLE_I))
-def test_train_test_seeds_disjoint(suite):
-    tr, te = gen.suite_seeds(suite, "train"), gen.suite_seeds(suite, "test")
-    assert not set(tr) & set(te)
-    assert all(isinstance(x, int) and x >= 0 for x in tr + te)
-    assert len(set(tr)) == len(tr) and len(set(te)) == len(te)
-    # and the random streams differ: no test seed re-uses a train stream
-    first = {tuple(gen.stable_rng(suite, x).integers(0, 2 ** 62, 2)) for x in tr}
-    assert not first & {tuple(gen.stable_rng(suite, x).integers(0, 2 ** 62, 2)) for x in te}
+def test_validation_suites():
+    """V7: E7's counts on the office map, a val split only; not in Table I."""
+    v = gen.validation_suites()
+    assert list(v) == list(VALIDATION) and not set(v) & set(gen.suites())
+    for name, (m, g, sp, mp, tr, te, va) in VALIDATION.items():
+        info = gen.suite_info(name)
+        assert (info["map"], info["obstacles"], info["static_people"], info["moving_people"],
+                info["train"], info["test"], info["val"]) == (m, g, sp, mp, tr, te, va), name
+        assert gen.suite_seeds(name, "val") == list(range(200000, 200000 + va))
+        assert gen.suite_seeds(name, "train") == [] and gen.suite_seeds(name, "test") == []
+    assert m not in {t[0] for t in TABLE_I.values()}       # a map nothing is trained or tested on
+    assert gen.scenario_name("V7", "val", 3) == "V7_val_00003"
+    with pytest.raises(KeyError, match="unknown split"):
+        gen.suite_seeds("E4", "validation")
+
+
+@pytest.mark.parametrize("suite", ALL_SUITES)
+def test_split_seeds_disjoint(suite):
+    """train, test and val never share a seed, nor a random stream, in any suite."""
+    seeds = {sp: gen.suite_seeds(suite, sp) for sp in gen.SPLITS}
+    assert sum(map(len, seeds.values())) > 0
+    for sp, xs in seeds.items():
+        assert all(isinstance(x, int) and x >= 0 for x in xs)
+        assert len(set(xs)) == len(xs)
+    streams = {sp: {tuple(gen.stable_rng(suite, x).integers(0, 2 ** 62, 2)) for x in xs}
+               for sp, xs in seeds.items()}
+    for a in gen.SPLITS:
+        for b in gen.SPLITS:
+            if a < b:
+                assert not set(seeds[a]) & set(seeds[b]), (suite, a, b)
+                assert not streams[a] & streams[b], (suite, a, b)
+    if seeds["val"]:
+        assert seeds["val"][0] == 200000
+
+
+def test_suites_file_rejects_overlapping_seeds():
+    import copy
+    with open(gen.SUITES_FILE) as f:
+        good = yaml.safe_load(f)
+    gen._check_suites_file(good)
+    data = copy.deepcopy(good)
+    data["suites"]["E4"]["val"] = 100              # E4's 100 test seeds start at 100000
+    data["seeds"]["val"]["first_seed"] = 100050
+    with pytest.raises(gen.ScenarioError, match=r"^worlds/suites/suites\.yaml: suites\.E4\.val: seeds "
+                       r"100050-100149 overlap the test seeds 100000-100099$"):
+        gen._check_suites_file(data)
+    data = copy.deepcopy(good)
+    data["validation_suites"]["E4"] = dict(data["validation_suites"]["V7"])
+    with pytest.raises(gen.ScenarioError, match=r"validation_suites\.E4: suite already defined in suites$"):
+        gen._check_suites_file(data)
+    data = copy.deepcopy(good)
+    del data["seeds"]["val"]
+    with pytest.raises(gen.ScenarioError, match=r"suites\.yaml: seeds\.val\.first_seed: "):
+        gen._check_suites_file(data)
 
 
 def _key(scn):
@@ -152,8 +254,10 @@ def test_e4_test_scenarios_differ_from_train():
     n = None if os.environ.get("DLN_FULL_WORLD_TESTS") else 200
     train = {_key(s) for s in gen.generate_suite("E4", "train", limit=n)}
     test = gen.generate_suite("E4", "test")
-    assert len(test) == 100
-    for s in test:
+    val = gen.generate_suite("E4", "val")
+    assert len(test) == 100 and len(val) == 20
+    assert not {_key(s) for s in val} & {_key(s) for s in test}
+    for s in test + val:
         assert _key(s) not in train, s["name"]
         # not even the same start/goal pair
         assert all((s["start"][:2], s["goal"]) != (list(k[0][:2]), list(k[1])) for k in train)
@@ -162,7 +266,7 @@ def test_e4_test_scenarios_differ_from_train():
 # ----------------------------------------------------------------------------- generator
 
 def test_deterministic():
-    for suite, seed in (("E1", 3), ("E4", 17), ("E4", 100017), ("E7", 100001)):
+    for suite, seed in (("E1", 3), ("E4", 17), ("E4", 100017), ("E7", 100001), ("V7", 200002)):
         a = gen.generate(suite, seed, name="x")
         gen.generate("E6", 100005)          # unrelated work in between changes nothing
         b = gen.generate(suite, seed, name="x")
@@ -178,12 +282,12 @@ def test_generate_suite_names_and_seeds(samples):
         assert [s["seed"] for s in scns] == seeds
         assert [s["name"] for s in scns] == ["%s_%s_%05d" % (suite, split, i)
                                              for i in range(len(seeds))]
-        assert all(s["suite"] == suite and s["map"] == TABLE_I[suite][0] for s in scns)
+        assert all(s["suite"] == suite and s["map"] == COUNTS[suite][0] for s in scns)
 
 
 @pytest.mark.parametrize("suite,split", _split_names())
 def test_scenario_properties(samples, suite, split):
-    m, n_obs, n_sp, n_mp, _, _ = TABLE_I[suite]
+    m, n_obs, n_sp, n_mp = COUNTS[suite]
     grid = gen.load_map(m)
     for scn in samples[(suite, split)]:
         name = scn["name"]
@@ -291,10 +395,12 @@ def test_cli_list():
     lines = r.stdout.strip().splitlines()
     for suite, v in TABLE_I.items():
         row = next(l for l in lines if l.startswith(suite + " "))
-        assert row.split()[1:7] == [v[0]] + [str(x) for x in v[1:]]
-    assert any("1446 train, 300 test" in l for l in lines)
-    # the recovery suite is listed apart from Table I, and generate accepts it
+        assert row.split()[1:8] == [v[0]] + [str(x) for x in v[1:]] + [str(VAL[suite])]
+    assert any("1446 train, 300 test, 80 val scenarios" in l for l in lines)
+    # the recovery and validation suites are listed apart from Table I
     assert any(l.startswith("recovery suite R4") and "400 train scenarios" in l for l in lines)
+    assert any(l.startswith("validation suite V7") and "map office" in l
+               and "50 val scenarios, seeds 200000-200049" in l for l in lines)
 
 
 def test_cli_generate_and_render(tmp_path):
@@ -308,6 +414,10 @@ def test_cli_generate_and_render(tmp_path):
     r = _cli("render", str(out / files[0]), "--out", str(png))
     assert r.returncode == 0, r.stderr
     assert png.stat().st_size > 10000
+    r = _cli("generate", "--suite", "V7", "--split", "val", "--out", str(tmp_path / "v"), "--limit", "1")
+    assert r.returncode == 0, r.stderr
+    assert "seeds 200000-200000, map office" in r.stdout
+    assert os.listdir(str(tmp_path / "v")) == ["V7_val_00000.yaml"]
 
 
 def test_cli_bad_input(tmp_path):
@@ -332,7 +442,7 @@ def test_scenario_check_accepts_generated_files(tmp_path):
     if not os.access(SCENARIO_CHECK, os.X_OK):
         pytest.skip("build/bin/scenario_check not built")
     scns = [gen.generate(s, sd, name="%s_%d" % (s, sd))
-            for s, sd in (("E1", 0), ("E4", 100000), ("E6", 100001), ("E7", 100002))]
+            for s, sd in (("E1", 0), ("E4", 100000), ("E6", 100001), ("E7", 100002), ("V7", 200000))]
     paths = gen.write_scenarios(scns, str(tmp_path))
     r = subprocess.run([SCENARIO_CHECK, "--map-dir", gen.MAPS_DIR] + paths, capture_output=True,
                        text=True, timeout=60, cwd=REPO)
@@ -351,6 +461,7 @@ def test_recovery_suites_are_training_only_and_outside_table_1():
         base = TABLE_I[v["base"]]
         assert (info["map"], info["obstacles"], info["static_people"], info["moving_people"]) == base[:4]
         assert info["test"] == 0 and info["train"] > 0 and info["start"] == "near_obstacle"
+        assert info["val"] == 0 and gen.suite_seeds(name, "val") == []   # not the base suite's val
     with pytest.raises(KeyError, match="unknown suite"):
         gen.suite_info("R99")
 

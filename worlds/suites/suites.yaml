@@ -4,30 +4,46 @@
 #   obstacles      number of geometric obstacles (0.5-0.75 m boxes and cylinders)
 #   static_people  number of standing people (groups of 1-3)
 #   moving_people  number of walking people whose routes cross the robot's route
-#   train / test   number of scenarios of each split; scenario i of a split has
-#                  seed = first_seed + i
+#   train / test   number of scenarios of each split (Table I's counts); scenario i of a
+#                  split has seed = first_seed + i
+#   val            number of validation scenarios (not in the paper): closed-loop
+#                  episodes drawn from the training conditions E1-E4, on which learned
+#                  policies choose their epoch, checkpoint or iteration. Never trained on,
+#                  never reported as a result.
 #
-# Train seeds are 0 .. train-1 and test seeds are 100000 + i (i < test), so the two
-# splits never share a seed (test/pytest/test_worlds.py checks it). The random stream
-# of a scenario is seeded from sha256("<suite>:<seed>"), so equal seeds in different
-# suites still give different scenarios.
+# Train seeds are 0 .. train-1, test seeds 100000 + i (i < test) and val seeds 200000 + i
+# (i < val), so no two splits share a seed (generator.py refuses a file where they would;
+# test/pytest/test_worlds.py checks it too). The random stream of a scenario is seeded from
+# sha256("<suite>:<seed>"), so equal seeds in different suites still give different
+# scenarios. Test suites are never tuned on: planners and controllers are tuned on V7
+# (below), learned policies are chosen on the val splits.
 time_limit: 90.0
 seeds:
   train: {first_seed: 0}
   test: {first_seed: 100000}
+  val: {first_seed: 200000}
 suites:
-  E1: {map: foyer, obstacles: 8,  static_people: 0, moving_people: 0, train: 42,   test: 0}
-  E2: {map: foyer, obstacles: 12, static_people: 0, moving_people: 0, train: 17,   test: 0}
-  E3: {map: foyer, obstacles: 6,  static_people: 3, moving_people: 2, train: 23,   test: 0}
-  E4: {map: foyer, obstacles: 3,  static_people: 2, moving_people: 3, train: 1364, test: 100}
-  E5: {map: foyer, obstacles: 1,  static_people: 1, moving_people: 1, train: 0,    test: 100}
-  E6: {map: foyer, obstacles: 8,  static_people: 3, moving_people: 3, train: 0,    test: 50}
-  E7: {map: lab,   obstacles: 8,  static_people: 3, moving_people: 3, train: 0,    test: 50}
+  E1: {map: foyer, obstacles: 8,  static_people: 0, moving_people: 0, train: 42,   test: 0,   val: 20}
+  E2: {map: foyer, obstacles: 12, static_people: 0, moving_people: 0, train: 17,   test: 0,   val: 20}
+  E3: {map: foyer, obstacles: 6,  static_people: 3, moving_people: 2, train: 23,   test: 0,   val: 20}
+  E4: {map: foyer, obstacles: 3,  static_people: 2, moving_people: 3, train: 1364, test: 100, val: 20}
+  E5: {map: foyer, obstacles: 1,  static_people: 1, moving_people: 1, train: 0,    test: 100, val: 0}
+  E6: {map: foyer, obstacles: 8,  static_people: 3, moving_people: 3, train: 0,    test: 50,  val: 0}
+  E7: {map: lab,   obstacles: 8,  static_people: 3, moving_people: 3, train: 0,    test: 50,  val: 0}
 
 # Not in the paper: training-only suites whose scenarios are the base suite's (same counts
 # and map, their own seeds) with the robot starting 0.08-0.4 m from an obstacle, facing it
 # (within 1.2 rad). Learned policies that drift into obstacles end up in such states and
 # the expert's demonstrations never visit them; these show the way out. scripts/collect
-# --suites R4 runs them with the expert.
+# --suites R4 runs them with the expert. A recovery suite has no val split of its own.
 recovery_suites:
   R4: {base: E4, train: 400, test: 0}
+
+# Not in the paper: validation-only suites. V7 has E7's counts on the office map, a
+# building that is neither a test map (lab) nor the training foyer. Planners and
+# controllers (costmap, planner and controller parameters, the expert's and the Nav.
+# Stack's settings) are tuned on V7 and nowhere else; learned policies may also use V7's
+# episodes, beside the val splits of E1-E4, to choose a checkpoint. Nothing is trained on
+# V7 and no result is reported on it.
+validation_suites:
+  V7: {map: office, obstacles: 8, static_people: 3, moving_people: 3, train: 0, test: 0, val: 50}
