@@ -13,3 +13,16 @@ subgoal_lookahead: 2.0        # m: GC's sub-goal
 tf_wait: 0.5                  # wall s
 map_frame: map
 # robot_radius (lethal around obstacles) and goal_tolerance default to config/robot.yaml.
+# The obstacle layer (docs/planner.md): lidar hits mark the global cost grid and the
+# planner replans around them. false: the paper's plan once on the static map.
+obstacle_layer: true
+mark_range: 5.0               # m
+clear_range: 6.0              # m
+static_margin: 0.1            # m
+person_radius: 0.6            # m
+persistence: 0.0              # s (0: marks go only when rays cross them)
+beam_stride: 2
+block_skip: 0.5               # m
+replan_interval: 1.0          # s
+progress_timeout: 15.0        # s (0: never)
+progress_distance: 0.5        # m

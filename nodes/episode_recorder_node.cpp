@@ -42,7 +42,7 @@ namespace {
 namespace rec = dln::recording;
 
 const char* const kDefaultTopics =
-    "/scan /odom /tf /tf_static /tracked_persons /global_plan /global_plan/sampled /global_plan/subgoal /cmd_vel "
+    "/scan /odom /tf /tf_static /tracked_persons /global_plan /global_plan/sampled /global_plan/subgoal /global_plan/status /cmd_vel "
     "/sim/state /sim/episode /clock /map /local_plan /attention /deep_nav/markers";
 const char* const kStateTopic = "/sim/state";
 

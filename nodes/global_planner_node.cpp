@@ -1,26 +1,34 @@
-// global_planner_node: the first level of the paper's hierarchy. Plans once per goal with
-// Dijkstra on the static map, keeps the path, and for every odometry message publishes
-// the down-sampled plan G (global_plan/sampled) and the Goal Controller's sub-goal
+// global_planner_node: the first level of the paper's hierarchy. Plans with Dijkstra on the
+// static map plus an obstacle layer built from the lidar (~obstacle_layer; false: the
+// paper's plan once on the static map), keeps the path, and for every odometry message
+// publishes the down-sampled plan G (global_plan/sampled) and the Goal Controller's sub-goal
 // (global_plan/subgoal), stamped like that odometry message so lockstep stays
-// deterministic. Replans when the robot strays from the path, on a new goal or map, and
-// on global_plan/replan.
+// deterministic. Replans on a new goal or map, on global_plan/replan, when the robot strays
+// from the path and, with the obstacle layer, when sensed obstacles block the path ahead or
+// the robot makes no progress along it.
 #include <geometry_msgs/PoseStamped.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
 #include <nav_msgs/Path.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
+#include <sensor_msgs/LaserScan.h>
 #include <std_srvs/Empty.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 #include <tf2_geometry_msgs/tf2_geometry_msgs.h>
 
+#include <chrono>
 #include <cmath>
+#include <deque>
 #include <memory>
 #include <optional>
 
 #include "deep_local_nav/PlannerStatus.h"
+#include "deep_local_nav/TrackedPersons.h"
 #include "dln/params/param_table.hpp"
 #include "dln/planning/global_path.hpp"
+#include "dln/planning/obstacle_layer.hpp"
 #include "dln/robot_description.hpp"
 #include "ros_conversions.hpp"
 #include "ros_params.hpp"
@@ -39,6 +47,12 @@ struct Params {
   double subgoal_lookahead = 2.0;  // m along the path (paper: GC's sub-goal)
   double tf_wait = 0.5;            // wall s to wait for map->odom at an odometry stamp
   std::string map_frame = "map";
+  bool obstacle_layer = true;      // false: the paper's plan once on the static map
+  pl::ObstacleLayerConfig layer;
+  double block_skip = 0.5;         // m of path ahead of the robot not checked for blocking
+  double replan_interval = 1.0;    // s (ROS time) at least between two replans for blocking
+  double progress_timeout = 15.0;  // s without progress along the path before a replan (0: never)
+  double progress_distance = 0.5;  // m of remaining path that count as progress
 };
 
 Params readParams(ros::NodeHandle& pnh) {
@@ -60,6 +74,17 @@ Params readParams(ros::NodeHandle& pnh) {
   t.add("subgoal_lookahead", &p.subgoal_lookahead, "m along the path: GC's sub-goal", 0.0, inf);
   t.add("tf_wait", &p.tf_wait, "wall s to wait for map->odom at an odometry stamp", 0.0, inf);
   t.add("map_frame", &p.map_frame, "the global frame");
+  t.add("obstacle_layer", &p.obstacle_layer, "plan around obstacles the lidar sees (false: plan once on the static map)");
+  t.add("mark_range", &p.layer.mark_range, "m, lidar hits closer than this mark the obstacle layer", 0.0, inf);
+  t.add("clear_range", &p.layer.clear_range, "m, rays clear the cells they cross up to this range", 0.0, inf);
+  t.add("static_margin", &p.layer.static_margin, "m, hits this close to a static obstacle are the map's", 0.0, inf);
+  t.add("person_radius", &p.layer.person_radius, "m, hits this close to a tracked person are not marked", 0.0, inf);
+  t.add("persistence", &p.layer.persistence, "s, a mark no beam hit for this long expires (0: only rays clear)", 0.0, inf);
+  t.add("beam_stride", &p.layer.beam_stride, "use every n-th lidar beam", 1);
+  t.add("block_skip", &p.block_skip, "m of path ahead of the robot not checked for blocking", 0.0, inf);
+  t.add("replan_interval", &p.replan_interval, "s at least between two replans for a blocked path", 0.0, inf);
+  t.add("progress_timeout", &p.progress_timeout, "s without progress along the path before a replan (0: never)", 0.0, inf);
+  t.add("progress_distance", &p.progress_distance, "m of remaining path that count as progress", 1e-6, inf);
   dln::nodes::loadNodeParams(pnh, t, "planner.yaml");
   return p;
 }
@@ -87,6 +112,28 @@ nav_msgs::Path toPath(const std::vector<pl::Point>& points, const std_msgs::Head
   return path;
 }
 
+// The combined cost grid as an OccupancyGrid for rviz: obstacles 100, lethal 99, the band
+// 1..98.
+nav_msgs::OccupancyGrid toOccupancy(const pl::CostGrid& g, const std_msgs::Header& header) {
+  nav_msgs::OccupancyGrid m;
+  m.header = header;
+  m.info.resolution = static_cast<float>(g.resolution());
+  m.info.width = static_cast<uint32_t>(g.width());
+  m.info.height = static_cast<uint32_t>(g.height());
+  m.info.origin.position.x = g.originX();
+  m.info.origin.position.y = g.originY();
+  m.info.origin.orientation.w = 1.0;
+  m.data.resize(g.costs().size());
+  for (size_t i = 0; i < m.data.size(); ++i) {
+    const uint8_t c = g.costs()[i];
+    m.data[i] = c == pl::CostGrid::kObstacle ? 100
+                : c == pl::CostGrid::kLethal ? 99
+                : c == 0                      ? 0
+                                              : static_cast<int8_t>(1 + (c * 97) / pl::CostGrid::kMaxBandCost);
+  }
+  return m;
+}
+
 class GlobalPlannerNode {
  public:
   GlobalPlannerNode(ros::NodeHandle& nh, Params params)
@@ -101,6 +148,16 @@ class GlobalPlannerNode {
     // planner answers, and a dropped odometry message is a tick without G
     odom_sub_ = nh.subscribe("odom", 200, &GlobalPlannerNode::onOdom, this, ros::TransportHints().tcpNoDelay());
     replan_srv_ = nh.advertiseService("global_plan/replan", &GlobalPlannerNode::onReplan, this);
+    if (params_.obstacle_layer) {
+      // Scans and people go to their own queue, drained at each odometry message: the layer
+      // then holds every scan stamped before that message, whatever order the topics arrive
+      // in, so lockstep runs stay deterministic.
+      ros::NodeHandle sensors(nh);
+      sensors.setCallbackQueue(&sensor_queue_);
+      scan_sub_ = sensors.subscribe("scan", 20, &GlobalPlannerNode::onScan, this);
+      people_sub_ = sensors.subscribe("tracked_persons", 20, &GlobalPlannerNode::onPeople, this);
+      costmap_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("global_plan/costmap", 1, true);
+    }
     setStatus(PlannerStatus::IDLE, "");
   }
 
@@ -109,11 +166,21 @@ class GlobalPlannerNode {
     const pl::OccupancyGrid grid = dln::nodes::toPlanningGrid(*msg);
     try {
       costs_ = std::make_unique<pl::CostGrid>(grid, params_.cost);
+      if (params_.obstacle_layer) layer_ = std::make_unique<pl::ObstacleLayer>(*costs_, params_.layer);
       ROS_INFO("global_planner: map %dx%d at %.3f m", grid.width, grid.height, grid.resolution);
-      if (goal_) need_plan_ = true;
+      if (goal_) requestPlan("new map");
     } catch (const std::exception& e) {
       ROS_ERROR("global_planner: bad map: %s", e.what());
     }
+  }
+
+  void onScan(const sensor_msgs::LaserScan::ConstPtr& msg) {
+    if (msg->header.stamp > scans_after_) scans_.push_back(msg);
+  }
+
+  void onPeople(const deep_local_nav::TrackedPersons::ConstPtr& msg) {
+    people_.push_back(msg);
+    if (people_.size() > 20) people_.pop_front();
   }
 
   void onGoal(const geometry_msgs::PoseStamped::ConstPtr& msg) {
@@ -128,35 +195,123 @@ class GlobalPlannerNode {
     }
     goal_ = pl::Point{goal.pose.position.x, goal.pose.position.y};
     plans_ = 0;
-    need_plan_ = true;
     failed_ = false;
+    // a new goal is a new episode in simulation: what the layer saw belongs to the last one,
+    // and so does every scan up to the last odometry message
+    if (layer_) {
+      layer_->clear();
+      sensor_queue_.callAvailable();
+      scans_.clear();
+      people_.clear();
+      scans_after_ = last_odom_stamp_;
+    }
+    need_plan_ = false;
+    requestPlan("new goal");
     setStatus(PlannerStatus::PLANNING, "");
   }
 
   bool onReplan(std_srvs::Empty::Request&, std_srvs::Empty::Response&) {
-    if (goal_) need_plan_ = true;
+    if (goal_) requestPlan("replan requested");
+    return true;
+  }
+
+  void requestPlan(const std::string& why) {
+    if (need_plan_) return;  // the first reason stands
+    need_plan_ = true;
+    plan_reason_ = why;
+  }
+
+  // target <- source at `stamp` as (x, y, yaw).
+  bool poseAt2D(const std::string& source, const ros::Time& stamp, double* x, double* y, double* yaw) {
+    std::string error;
+    geometry_msgs::TransformStamped t;
+    if (!dln::nodes::transformAt(tf_buffer_, params_.map_frame, source, stamp, params_.tf_wait, &t, &error)) {
+      ROS_WARN_THROTTLE(2.0, "global_planner: no %s -> %s transform at %.3f: %s", params_.map_frame.c_str(),
+                        source.c_str(), stamp.toSec(), error.c_str());
+      return false;
+    }
+    *x = t.transform.translation.x;
+    *y = t.transform.translation.y;
+    *yaw = dln::nodes::yawOf(t.transform.rotation);
     return true;
   }
 
   // map -> odom at the odometry's own stamp (dln::nodes::transformAt).
   bool robotInMap(const nav_msgs::Odometry& odom, pl::Point* robot) {
-    std::string error;
-    geometry_msgs::TransformStamped t;
-    if (!dln::nodes::transformAt(tf_buffer_, params_.map_frame, odom.header.frame_id, odom.header.stamp,
-                                 params_.tf_wait, &t, &error)) {
-      ROS_WARN_THROTTLE(2.0, "global_planner: no %s -> %s transform at %.3f: %s", params_.map_frame.c_str(),
-                        odom.header.frame_id.c_str(), odom.header.stamp.toSec(), error.c_str());
-      return false;
-    }
-    const auto& q = t.transform.rotation;
-    const double yaw = dln::nodes::yawOf(q);
+    double tx, ty, yaw;
+    if (!poseAt2D(odom.header.frame_id, odom.header.stamp, &tx, &ty, &yaw)) return false;
     const double ox = odom.pose.pose.position.x, oy = odom.pose.pose.position.y;
-    robot->x = t.transform.translation.x + std::cos(yaw) * ox - std::sin(yaw) * oy;
-    robot->y = t.transform.translation.y + std::sin(yaw) * ox + std::cos(yaw) * oy;
+    robot->x = tx + std::cos(yaw) * ox - std::sin(yaw) * oy;
+    robot->y = ty + std::sin(yaw) * ox + std::cos(yaw) * oy;
     return true;
   }
 
+  // The tracked people at `stamp` in the map frame: the newest message not after it.
+  std::vector<pl::Point> peopleAt(const ros::Time& stamp) {
+    const deep_local_nav::TrackedPersons* msg = nullptr;
+    for (const auto& m : people_)
+      if (m->header.stamp <= stamp) msg = m.get();
+    std::vector<pl::Point> out;
+    if (!msg || msg->persons.empty()) return out;
+    double tx = 0.0, ty = 0.0, yaw = 0.0;
+    if (msg->header.frame_id != params_.map_frame &&
+        !poseAt2D(msg->header.frame_id, msg->header.stamp, &tx, &ty, &yaw))
+      return out;
+    for (const auto& p : msg->persons) {
+      const double px = p.pose.position.x, py = p.pose.position.y;
+      out.push_back({tx + std::cos(yaw) * px - std::sin(yaw) * py, ty + std::sin(yaw) * px + std::cos(yaw) * py});
+    }
+    return out;
+  }
+
+  // Adds every buffered scan stamped before `stamp` to the layer.
+  void integrateScans(const ros::Time& stamp) {
+    sensor_queue_.callAvailable();
+    while (!scans_.empty() && scans_.front()->header.stamp < stamp) {
+      const sensor_msgs::LaserScan& scan = *scans_.front();
+      pl::ScanView v;
+      if (poseAt2D(scan.header.frame_id, scan.header.stamp, &v.x, &v.y, &v.yaw)) {
+        v.angle_min = scan.angle_min;
+        v.angle_increment = scan.angle_increment;
+        v.range_min = scan.range_min;
+        v.range_max = scan.range_max;
+        v.ranges = scan.ranges.data();
+        v.count = scan.ranges.size();
+        v.stamp = scan.header.stamp.toSec();
+        layer_->addScan(v, peopleAt(scan.header.stamp));
+      }
+      scans_.pop_front();
+    }
+  }
+
+  void watchPath(const ros::Time& stamp) {
+    if (need_plan_ || path_.points.empty()) return;
+    const double t = stamp.toSec();
+    // skip the first block_skip metres ahead of the robot: the local controller owns them
+    size_t from = hint_;
+    while (from + 1 < path_.points.size() && along_[from] - along_[hint_] < params_.block_skip) ++from;
+    pl::Point where;
+    if (t - last_plan_time_ >= params_.replan_interval && layer_->blocks(path_.points, from, &where)) {
+      char why[96];
+      std::snprintf(why, sizeof why, "path blocked by a sensed obstacle at (%.2f, %.2f)", where.x, where.y);
+      requestPlan(why);
+      return;
+    }
+    if (params_.progress_timeout <= 0.0) return;
+    const double remaining = along_.back() - along_[hint_];
+    if (remaining < best_remaining_ - params_.progress_distance) {
+      best_remaining_ = remaining;
+      best_time_ = t;
+    } else if (t - best_time_ > params_.progress_timeout) {
+      char why[64];
+      std::snprintf(why, sizeof why, "no progress along the path for %.0f s", params_.progress_timeout);
+      requestPlan(why);
+    }
+  }
+
   void onOdom(const nav_msgs::Odometry::ConstPtr& odom) {
+    last_odom_stamp_ = odom->header.stamp;
+    if (layer_) integrateScans(odom->header.stamp);
     if (!goal_ || failed_) return;
     if (!costs_) {
       ROS_WARN_THROTTLE(5.0, "global_planner: waiting for the map");
@@ -167,10 +322,13 @@ class GlobalPlannerNode {
     std_msgs::Header header;
     header.stamp = odom->header.stamp;
     header.frame_id = params_.map_frame;
-    if (!need_plan_ && pl::distanceToPath(path_.points, robot) > params_.replan_distance) {
-      ROS_INFO("global_planner: %.2f m off the path: replanning", pl::distanceToPath(path_.points, robot));
-      need_plan_ = true;
+    const double off = need_plan_ ? 0.0 : pl::distanceToPath(path_.points, robot);
+    if (off > params_.replan_distance) {
+      char why[64];
+      std::snprintf(why, sizeof why, "%.2f m off the path", off);
+      requestPlan(why);
     }
+    if (layer_) watchPath(odom->header.stamp);
     if (need_plan_ && !plan(robot, header)) return;
     const pl::SampledPlan g = pl::samplePlan(path_.points, robot, hint_, params_.sampling);
     hint_ = g.closest_index;
@@ -183,23 +341,48 @@ class GlobalPlannerNode {
 
   bool plan(const pl::Point& robot, const std_msgs::Header& header) {
     need_plan_ = false;
+    std::string why = plan_reason_;
+    const auto t0 = std::chrono::steady_clock::now();
     try {
-      path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_);
+      if (layer_) {
+        const pl::CostGrid combined = layer_->combined(*costs_);
+        try {
+          path_ = pl::planGlobalPath(combined, robot, *goal_, params_.planner, dijkstra_);
+        } catch (const pl::PlanningError& e) {
+          // the sensed obstacles close every way: forget them (move_base's clear-costmap
+          // recovery) and plan on the static map, which FAILED only if it cannot either
+          why += "; no path around the sensed obstacles (" + std::string(e.what()) + "): cleared them";
+          layer_->clear();
+          path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_);
+        }
+        costmap_pub_.publish(toOccupancy(layer_->marks() ? layer_->combined(*costs_) : *costs_, header));
+      } else {
+        path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_);
+      }
     } catch (const pl::PlanningError& e) {
       failGoal(e.what());
       return false;
     }
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     ++plans_;
     hint_ = 0;
+    along_.assign(path_.points.size(), 0.0);
+    for (size_t i = 1; i < path_.points.size(); ++i)
+      along_[i] = along_[i - 1] + std::hypot(path_.points[i].x - path_.points[i - 1].x,
+                                             path_.points[i].y - path_.points[i - 1].y);
+    last_plan_time_ = best_time_ = header.stamp.toSec();
+    best_remaining_ = along_.empty() ? 0.0 : along_.back();
     if (path_.start_moved) ROS_WARN("global_planner: the robot is inside an obstacle's inflation; planned from the nearest free cell");
+    if (plans_ > 1) ROS_INFO("global_planner: plan %u (%s), %.1f m, %.1f ms", plans_, why.c_str(), path_.length(), ms);
     plan_pub_.publish(toPath(path_.points, header));
-    setStatus(PlannerStatus::FOLLOWING, "");
+    setStatus(PlannerStatus::FOLLOWING, why);
     return true;
   }
 
   void failGoal(const std::string& reason) {
     failed_ = true;
     path_ = {};
+    along_.clear();
     ROS_ERROR("global_planner: goal failed: %s", reason.c_str());
     nav_msgs::Path empty;
     empty.header.frame_id = params_.map_frame;
@@ -225,15 +408,23 @@ class GlobalPlannerNode {
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
   std::unique_ptr<pl::CostGrid> costs_;
+  std::unique_ptr<pl::ObstacleLayer> layer_;
+  ros::CallbackQueue sensor_queue_;
+  std::deque<sensor_msgs::LaserScan::ConstPtr> scans_;
+  std::deque<deep_local_nav::TrackedPersons::ConstPtr> people_;
+  ros::Time last_odom_stamp_, scans_after_;  // scans up to scans_after_ belong to an earlier goal
   std::optional<pl::Point> goal_;
   pl::GlobalPath path_;
+  std::vector<double> along_;  // m along the path at each point
   size_t hint_ = 0;
   bool need_plan_ = false;
+  std::string plan_reason_;
   bool failed_ = false;
   uint32_t plans_ = 0;
+  double last_plan_time_ = 0.0, best_time_ = 0.0, best_remaining_ = 0.0;
   PlannerStatus status_;
-  ros::Publisher plan_pub_, sampled_pub_, subgoal_pub_, status_pub_;
-  ros::Subscriber map_sub_, goal_sub_, odom_sub_;
+  ros::Publisher plan_pub_, sampled_pub_, subgoal_pub_, status_pub_, costmap_pub_;
+  ros::Subscriber map_sub_, goal_sub_, odom_sub_, scan_sub_, people_sub_;
   ros::ServiceServer replan_srv_;
 };
 

@@ -48,11 +48,13 @@ def scenario_tasks(args, out):
             tasks.append((scn.get("suite", "custom"), os.path.splitext(f)[0], path, scn.get("map", "foyer")))
         return tasks
     for suite in args.suites.split(","):
-        seeds = generator.suite_seeds(suite, "test")
+        seeds = generator.suite_seeds(suite, args.split)
+        if not seeds:
+            raise SystemExit(f"evaluate: error: suite {suite} has no {args.split} scenarios (--split)")
         if args.limit:
             seeds = seeds[:args.limit]
         for i, seed in enumerate(seeds):
-            name = generator.scenario_name(suite, "test", i)
+            name = generator.scenario_name(suite, args.split, i)
             path = os.path.join(out, "scenarios", name + ".yaml")
             if not os.path.exists(path):
                 os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -68,6 +70,8 @@ def run_group(method, map_name, tasks, args, out, writer, index, bar):
     extra = ["--controller", "navstack" if method in CLASSICAL else method, "--map", map_name]
     if args.models and method not in CLASSICAL:
         extra += ["--model-dir", os.path.join(os.path.abspath(args.models), method)]
+    for item in args.planner_param:
+        extra += ["--planner-param", item]
     retried = set()
 
     def start_worker(slot, first_task):
@@ -200,12 +204,18 @@ def main(argv=None):
     p.add_argument("--methods", default=",".join(m for m in METHODS if m != "expert"),
                    help="comma-separated, of " + ", ".join(METHODS) + " (default: the paper's four; expert: the "
                    "privileged demonstrator)")
+    p.add_argument("--split", default="test", choices=("test", "val"),
+                   help="test: the paper's test scenarios (the reported results); val: the validation "
+                        "scenarios (docs/scenarios.md), for tuning and choosing only")
     p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
     p.add_argument("--out", default=os.path.join(REPO, "results", "evaluation"))
     p.add_argument("--scenario-dir", default=None, help="run every *.yaml of this folder instead of the suites")
     p.add_argument("--models", default=None, help="folder holding proposed/, gc/, tc/ policies (default: the "
                    "shipped models/), e.g. scripts/train's OUT/models")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--planner-param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a global_planner_node parameter for every method, e.g. obstacle_layer=false "
+                        "(the paper's plan once on the static map); docs/planner.md")
     p.add_argument("--episode-timeout", type=float, default=300.0, help="wall seconds before a worker counts as hung")
     args = p.parse_args(argv)
     from tqdm import tqdm
@@ -213,6 +223,10 @@ def main(argv=None):
     for m in methods:
         if m not in METHODS:
             print(f"evaluate: error: --methods: unknown method {m!r} (expected {', '.join(METHODS)})", file=sys.stderr)
+            return 2
+    for item in args.planner_param:
+        if "=" not in item or not item.split("=", 1)[0]:
+            print(f"evaluate: error: --planner-param {item!r}: expected NAME=VALUE", file=sys.stderr)
             return 2
     if args.scenario_dir and not os.path.isdir(args.scenario_dir):
         print(f"evaluate: error: {args.scenario_dir}: no such folder", file=sys.stderr)

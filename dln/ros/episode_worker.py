@@ -133,12 +133,13 @@ class EpisodeRunner:
 
 class Worker:
     def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
-                 lockstep=True, controller_cpus=None, navstack_params=None, policy_form="auto"):
+                 lockstep=True, controller_cpus=None, navstack_params=None, policy_form="auto", planner_params=None):
         """controller: navstack (serves the tasks' expert / baseline methods) or a deep
         policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD).
         controller_cpus: pin the controller node to these CPUs (roslaunchless.controller_cpus).
         navstack_params: more private parameters of navstack_node ({"expert/social_weight": "9"}).
-        policy_form: deep_nav_node's ~policy_form (auto, stock or accelerated)."""
+        policy_form: deep_nav_node's ~policy_form (auto, stock or accelerated).
+        planner_params: more private parameters of global_planner_node ({"obstacle_layer": "false"})."""
         self.controller = controller
         self.stack = Stack(log_dir)
         self.stack.start_master(use_sim_time=False)
@@ -154,7 +155,7 @@ class Worker:
         self.stack.node("sim", "sim_node", {
             "scenario": first_scenario, "map_dirs": MAP_DIR, "start_paused": "true", "on_episode_end": "pause",
             "min_state_subscribers": 1, "lockstep_timeout": lockstep_timeout, "lockstep": "true" if lockstep else "false"})
-        self.stack.node("global_planner", "global_planner_node")
+        self.stack.node("global_planner", "global_planner_node", dict(planner_params or {}))
         if controller == "navstack":
             self.stack.node("navstack", "navstack_node", {"mode": "expert", **(navstack_params or {})},
                             cpus=controller_cpus)
@@ -201,13 +202,16 @@ def main():
     parser.add_argument("--model-dir", default=None)
     parser.add_argument("--navstack-param", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"))
+    parser.add_argument("--planner-param", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
     navstack_params = dict(item.split("=", 1) for item in args.navstack_param)
+    planner_params = dict(item.split("=", 1) for item in args.planner_param)
     out = sys.stdout
     sys.stdout = sys.stderr  # keep the protocol channel clean of stray prints
     try:
         worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout, args.controller,
-                        args.model_dir, navstack_params=navstack_params, policy_form=args.policy_form)
+                        args.model_dir, navstack_params=navstack_params, policy_form=args.policy_form,
+                        planner_params=planner_params)
     except Exception as err:  # noqa: BLE001 - reported to the parent as one line
         out.write(json.dumps({"ready": False, "error": str(err)}) + "\n")
         out.flush()

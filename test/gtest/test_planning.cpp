@@ -6,6 +6,7 @@
 #include <random>
 
 #include "dln/planning/global_path.hpp"
+#include "dln/planning/obstacle_layer.hpp"
 #include "dln/scenario/scenario.hpp"
 
 using namespace dln::planning;
@@ -269,4 +270,172 @@ TEST(GlobalPath, FoyerPathKeepsClearOfWalls) {
     EXPECT_GE(g.obstacleDistance(c), 0.45 - 1e-6);
   }
   EXPECT_NEAR(distanceToPath(p.points, start), 0.0, 0.05);
+}
+
+namespace {
+
+// A 10 x 10 m room (walls one cell thick) at 0.05 m.
+OccupancyGrid room() {
+  OccupancyGrid g;
+  g.width = g.height = 200;
+  g.resolution = 0.05;
+  g.data.assign(200 * 200, 0);
+  for (int i = 0; i < 200; ++i) {
+    g.data[i] = g.data[199 * 200 + i] = 100;
+    g.data[i * 200] = g.data[i * 200 + 199] = 100;
+  }
+  return g;
+}
+
+// A scan from (x, y) facing +x, 181 beams over 180 degrees, every beam reading `range`
+// except those that hit the segment x = wall_x, |y - y0| <= half (a sensed wall).
+struct FakeScan {
+  std::vector<float> ranges;
+  ScanView view;
+};
+FakeScan scanAt(double x, double y, double wall_x, double y0, double half, float far, double stamp) {
+  FakeScan s;
+  s.view.x = x;
+  s.view.y = y;
+  s.view.angle_min = -M_PI / 2;
+  s.view.angle_increment = M_PI / 180;
+  s.view.range_min = 0.05;
+  s.view.range_max = 20.0;
+  s.view.stamp = stamp;
+  for (int b = 0; b <= 180; ++b) {
+    const double a = s.view.angle_min + b * s.view.angle_increment;
+    float r = far;
+    if (std::cos(a) > 1e-6) {
+      const double t = (wall_x - x) / std::cos(a);
+      if (std::fabs(y + t * std::sin(a) - y0) <= half) r = static_cast<float>(t);
+    }
+    s.ranges.push_back(r);
+  }
+  s.view.ranges = s.ranges.data();
+  s.view.count = s.ranges.size();
+  return s;
+}
+
+ObstacleLayerConfig everyBeam() {
+  ObstacleLayerConfig c;
+  c.beam_stride = 1;
+  return c;
+}
+
+}  // namespace
+
+TEST(ObstacleLayer, MarksHitsAndClearsWhatRaysCross) {
+  const CostGrid grid(room(), CostGridConfig{});
+  ObstacleLayer layer(grid, everyBeam());
+  FakeScan s = scanAt(2.0, 5.0, 4.0, 5.0, 1.0, INFINITY, 1.0);
+  layer.addScan(s.view, {});
+  EXPECT_GT(layer.marks(), 20u);
+  Cell c;
+  ASSERT_TRUE(grid.worldToCell({4.0 + 0.01, 5.0}, &c));
+  EXPECT_TRUE(layer.marked(c));
+  // The wall is gone: rays through it clear every mark.
+  FakeScan empty = scanAt(2.0, 5.0, 100.0, 5.0, 0.0, INFINITY, 2.0);
+  layer.addScan(empty.view, {});
+  EXPECT_EQ(layer.marks(), 0u);
+}
+
+TEST(ObstacleLayer, StaticWallsPeopleAndBadRangesAreNotMarked) {
+  const CostGrid grid(room(), CostGridConfig{});
+  ObstacleLayerConfig cfg = everyBeam();
+  cfg.mark_range = 20.0;
+  cfg.clear_range = 20.0;
+  ObstacleLayer layer(grid, cfg);
+  // Every beam ends on the room's east wall (x = 9.95..10.0): the static map has it.
+  FakeScan walls = scanAt(5.0, 5.0, 9.96, 5.0, 100.0, INFINITY, 1.0);
+  layer.addScan(walls.view, {});
+  EXPECT_EQ(layer.marks(), 0u);
+  // A "wall" that is a person: not marked.
+  FakeScan person = scanAt(2.0, 5.0, 4.0, 5.0, 0.2, INFINITY, 2.0);
+  layer.addScan(person.view, {Point{4.2, 5.0}});
+  EXPECT_EQ(layer.marks(), 0u);
+  layer.addScan(person.view, {});
+  const size_t marked = layer.marks();
+  EXPECT_GT(marked, 0u);
+  // NaN, -inf and readings below range_min carry no information: nothing changes.
+  FakeScan bad = scanAt(2.0, 5.0, 100.0, 5.0, -1.0, NAN, 3.0);
+  layer.addScan(bad.view, {});
+  for (float& r : bad.ranges) r = -INFINITY;
+  layer.addScan(bad.view, {});
+  for (float& r : bad.ranges) r = 0.01f;
+  layer.addScan(bad.view, {});
+  EXPECT_EQ(layer.marks(), marked);
+}
+
+TEST(ObstacleLayer, MarksExpireAfterPersistence) {
+  const CostGrid grid(room(), CostGridConfig{});
+  ObstacleLayerConfig cfg = everyBeam();
+  cfg.persistence = 5.0;
+  ObstacleLayer layer(grid, cfg);
+  FakeScan s = scanAt(2.0, 5.0, 4.0, 5.0, 1.0, INFINITY, 1.0);
+  layer.addScan(s.view, {});
+  ASSERT_GT(layer.marks(), 0u);
+  layer.expire(5.9);
+  EXPECT_GT(layer.marks(), 0u);
+  layer.expire(6.1);
+  EXPECT_EQ(layer.marks(), 0u);
+  // persistence 0: marks stay until a ray crosses them
+  ObstacleLayer keep(grid, everyBeam());
+  keep.addScan(s.view, {});
+  const size_t n = keep.marks();
+  keep.expire(1e6);
+  EXPECT_EQ(keep.marks(), n);
+}
+
+TEST(ObstacleLayer, BlocksAgreesWithTheCombinedGridsLethalCells) {
+  const CostGrid grid(room(), CostGridConfig{});
+  ObstacleLayer layer(grid, everyBeam());
+  FakeScan s = scanAt(2.0, 5.0, 4.0, 5.0, 1.5, INFINITY, 1.0);
+  layer.addScan(s.view, {});
+  const CostGrid both = layer.combined(grid);
+  size_t blocked = 0;
+  for (int y = 0; y < grid.height(); ++y) {
+    for (int x = 0; x < grid.width(); ++x) {
+      const Point p = grid.cellCenter({x, y});
+      const bool dynamic_lethal = both.cost({x, y}) >= CostGrid::kLethal && grid.cost({x, y}) < CostGrid::kLethal;
+      const bool b = layer.blocks({p}, 0, nullptr);
+      if (grid.cost({x, y}) < CostGrid::kLethal) {
+        ASSERT_EQ(b, dynamic_lethal) << x << "," << y;
+      }
+      blocked += b;
+    }
+  }
+  EXPECT_GT(blocked, 500u);
+}
+
+TEST(ObstacleLayer, APlanOnTheCombinedGridGoesRoundTheSensedWall) {
+  const CostGrid grid(room(), CostGridConfig{});
+  ObstacleLayer layer(grid, everyBeam());
+  Dijkstra dj;
+  const GlobalPath straight = planGlobalPath(grid, {2.0, 5.0}, {7.0, 5.0}, {}, dj);
+  FakeScan s = scanAt(2.0, 5.0, 4.0, 5.0, 1.5, INFINITY, 1.0);
+  layer.addScan(s.view, {});
+  Point where;
+  ASSERT_TRUE(layer.blocks(straight.points, 0, &where));
+  EXPECT_NEAR(where.y, 5.0, 0.05);
+  const GlobalPath around = planGlobalPath(layer.combined(grid), {2.0, 5.0}, {7.0, 5.0}, {}, dj);
+  EXPECT_FALSE(layer.blocks(around.points, 0, nullptr));
+  EXPECT_GT(around.length(), straight.length() + 1.0);
+  layer.clear();
+  EXPECT_EQ(layer.marks(), 0u);
+  EXPECT_FALSE(layer.blocks(straight.points, 0, nullptr));
+}
+
+TEST(ObstacleLayer, RejectsBadConfig) {
+  const CostGrid grid(room(), CostGridConfig{});
+  ObstacleLayerConfig cfg;
+  cfg.beam_stride = 0;
+  EXPECT_THROW(ObstacleLayer(grid, cfg), ConfigError);
+  cfg = {};
+  cfg.persistence = -1.0;
+  EXPECT_THROW(ObstacleLayer(grid, cfg), ConfigError);
+  ObstacleLayer layer(grid, {});
+  OccupancyGrid small = room();
+  small.width = small.height = 10;
+  small.data.assign(100, 0);
+  EXPECT_THROW(layer.combined(CostGrid(small, CostGridConfig{})), ConfigError);
 }

@@ -1,8 +1,10 @@
 """Build options: a build without libtorch and with the kernels' portable paths only
 (-DDLN_WITH_TORCH=OFF -DDLN_PORTABLE_KERNELS=ON, what an ARM robot computer without
 libtorch-dev gets) configures, builds the simulator, planner, Nav. Stack, recorder, nodes and
-their gtests, and passes those tests. Its own build folder (build/options_portable) is kept
-between runs, so only the first run builds everything."""
+their gtests, and passes those tests. Its own build folder (build/.options_portable) is kept
+between runs, so only the first run builds everything; the folder is hidden because
+roslaunch and rostest look for a node's executable everywhere in the package except in
+hidden folders, and must find the main build's."""
 import json
 import os
 import re
@@ -10,7 +12,7 @@ import subprocess
 
 from dln import REPO
 
-BUILD = os.path.join(os.environ.get("DLN_BUILD_DIR", os.path.join(REPO, "build")), "options_portable")
+BUILD = os.path.join(os.environ.get("DLN_BUILD_DIR", os.path.join(REPO, "build")), ".options_portable")
 
 
 def run(argv, timeout, cwd=None):

@@ -144,6 +144,30 @@ class GlobalPlannerCheck(unittest.TestCase):
         self.assertIsNotNone(self.plan.wait_for(lambda m: len(m.poses) > 0, 2.0, since=sent))
         self.assertIsNotNone(self.sampled.wait_for(lambda m: len(m.poses) == 10, 2.0, since=sent))
 
+    def test_4_a_sensed_obstacle_on_the_path_makes_it_replan_round_it(self):
+        # contract.yaml's box (0.6 m, at (14.2, 9.0)) is not in the static map; the static
+        # plan to (16.5, 9.0) runs straight through it.
+        box_x, box_y, half = 14.2, 9.0, 0.3
+        sent = self.send_goal(16.5, 9.0)
+        status = self.status.wait_for(lambda m: m.state == PlannerStatus.FOLLOWING
+                                      and "blocked by a sensed obstacle" in m.reason, 5.0, since=sent)
+        self.assertIsNotNone(status, "no replan for the box that the lidar sees on the path")
+        self.assertGreaterEqual(status.plans, 2)
+        time.sleep(0.3)
+        plan = self.plan.since(sent)[-1]
+        self.assertGreater(len(plan.poses), 0)
+        for pose in plan.poses:
+            p = pose.pose.position
+            dx, dy = max(abs(p.x - box_x) - half, 0.0), max(abs(p.y - box_y) - half, 0.0)
+            # the lethal rule counts from the hit cells' centres: half a cell of slack
+            self.assertGreaterEqual(math.hypot(dx, dy), ROBOT_RADIUS - 0.05,
+                                    f"replanned path point ({p.x:.2f}, {p.y:.2f}) next to the box")
+        costmap = rospy.wait_for_message("global_plan/costmap", OccupancyGrid, timeout=5.0)
+        info = costmap.info
+        col = int((box_x - half - info.origin.position.x) / info.resolution)   # the box's sensed face
+        row = int((box_y - info.origin.position.y) / info.resolution)
+        self.assertGreaterEqual(max(costmap.data[row * info.width + c] for c in range(col - 2, col + 3)), 99)
+
 
 if __name__ == "__main__":
     rostest.rosrun("deep_local_nav", "global_planner_node", GlobalPlannerCheck)

@@ -78,10 +78,19 @@ class CostGrid {
   Point cellCenter(const Cell& c) const;
   const std::vector<uint8_t>& costs() const { return cost_; }
 
+  // The cost of a free cell whose centre is d metres from the nearest obstacle cell's centre.
+  uint8_t costAtDistance(double d) const;
+
+  // A copy whose obstacles are this grid's plus the cells where `extra` (width*height
+  // values) is non-zero, inflated by the same rule (the obstacle layer's combined grid).
+  CostGrid withObstacles(const std::vector<uint8_t>& extra) const;
+
   // Sets the cost of every cell (for tests and benchmarks on synthetic grids).
   static CostGrid fromCosts(int width, int height, double resolution, std::vector<uint8_t> costs);
 
  private:
+  void build(const std::vector<uint8_t>& obstacle);
+
   int width_ = 0, height_ = 0;
   double resolution_ = 0.05, origin_x_ = 0.0, origin_y_ = 0.0;
   CostGridConfig config_;
