@@ -42,7 +42,7 @@ def scenario_tasks(args, out):
             path = os.path.join(os.path.abspath(args.scenario_dir), f)
             with open(path) as fh:
                 scn = yaml.safe_load(fh)
-            if scn.get("map", "foyer") not in ("foyer", "lab"):
+            if not os.path.exists(os.path.join(generator.MAPS_DIR, scn.get("map", "foyer") + ".yaml")):
                 raise SystemExit(f"evaluate: error: {path}: map {scn.get('map')!r}: the workers serve worlds/maps "
                                  "(foyer, lab) only")
             tasks.append((scn.get("suite", "custom"), os.path.splitext(f)[0], path, scn.get("map", "foyer")))

@@ -13,8 +13,9 @@ rounded to 1 mm / 1 mrad before it is used in any check.
 Guarantees of every scenario (checked while generating and again by test_worlds.py):
   * start and goal lie in the main free region of the map, >= 0.7 m from walls, are
     8-20 m apart in a straight line; the start yaw is uniform in [-pi, pi);
-  * the goal stays reachable from the start on the grid where walls, obstacles and
-    static people are inflated by INFLATION (0.5 m = robot radius 0.45 + 0.05 margin);
+  * the goal stays reachable from the start on the grid where walls are inflated by
+    INFLATION (0.5 m = robot radius 0.45 + 0.05 margin) and obstacles and static people by
+    CAREFUL_PAD (0.7 m = robot radius + 0.25 m, suites version 2);
     that route (robot_route) is <= 40 m and <= 1.3 x + 2 m the route on the empty map,
     so obstacles never force a long detour;
   * obstacles: the suite's number, boxes (sides 0.5-0.75 m, height 0.5-0.75 m, any yaw)
@@ -26,9 +27,10 @@ Guarantees of every scenario (checked while generating and again by test_worlds.
     person >= 1.5 m from start and goal and >= 0.35 m from walls and obstacles;
   * walking people: the suite's number, each walks back and forth (waypoints [B, A],
     loop true, starting between A and B) on a straight segment AB that crosses the
-    robot's route (robot_route) at 25-155 deg, 1.5-5 m on each side; AB keeps >= 0.35 m
-    from walls and obstacles, >= 0.8 m from static people, >= 1.5 m from the start and
-    >= 1.0 m from the goal; speed drawn in 0.9-1.5 m/s;
+    robot's route (robot_route) at 25-155 deg, 1.5-5 m on each side, at a point >= 1.0 m
+    (CROSSING_CLEARANCE) from walls, obstacles and static people (suites version 2); AB keeps
+    >= 0.35 m from walls and obstacles, >= 0.8 m from static people, >= 1.5 m from the start
+    and >= 1.0 m from the goal; speed drawn in 0.9-1.5 m/s;
   * time_limit 90 s; every number is rounded to 1 mm (speeds to 0.01 m/s).
 """
 import bisect
@@ -50,7 +52,17 @@ SUITES_FILE = os.path.join(WORLDS_DIR, "suites", "suites.yaml")
 GENERATED_DIR = os.path.join(WORLDS_DIR, "generated")
 
 ROBOT_RADIUS = robot().circumscribed_radius   # m, config/robot.yaml
-INFLATION = ROBOT_RADIUS + 0.05   # m, inflation of walls/obstacles/people for reachability
+INFLATION = ROBOT_RADIUS + 0.05   # m, inflation of walls for reachability
+# m, inflation of obstacles and standing people for reachability (suites version 2): a gap
+# between two of them on the route is >= 1.4 m, the robot's circumscribed diameter with
+# 0.25 m each side, and >= 1.2 m between one of them and a wall; the map's own doors keep
+# INFLATION (>= 1.0 m), as a careful driver passes a door but not a squeeze between furniture
+CAREFUL_PAD = ROBOT_RADIUS + 0.25
+# A walking person crosses the robot's route only where no wall, obstacle or standing person
+# is within this of the crossing point: a passage >= 2 m wide, where the robot's circumscribed
+# disc (0.9 m) and a person (0.5 m) pass each other with 0.6 m to spare; nobody paces back
+# and forth in a door (suites version 2)
+CROSSING_CLEARANCE = 1.0     # m
 PERSON_RADIUS = 0.25         # m, footprint of a person for reachability checks
 START_WALL_CLEARANCE = 0.7   # m, start and goal distance to the nearest wall
 MIN_START_GOAL = 8.0         # m, straight line
@@ -79,7 +91,10 @@ RECOVERY_CLEAR = 0.08        # m, ... and to every other obstacle
 RECOVERY_HEADING = 1.2       # rad, yaw within this of the direction to the obstacle
 RECOVERY_PEOPLE = 1.2        # m, start to static people and to walking segments
 RECOVERY_WALL = 0.55         # m, start to the nearest wall (the box's half diagonal + 0.1)
-SPLITS = ("train", "test", "val")   # val: choosing and tuning only, never trained or reported on
+SPLITS = ("train", "test", "val")
+# The guarantees' version (docs/scenarios.md): 2 added CAREFUL_PAD and CROSSING_CLEARANCE. A
+# scenario of another version has the same name and seed but other contents.
+SUITES_VERSION = 2   # val: choosing and tuning only, never trained or reported on
 
 SCENARIO_KEYS = ("name", "suite", "map", "seed", "time_limit", "start", "goal",
                  "obstacles", "people")
@@ -118,6 +133,9 @@ def _check_suites_file(data):
 
     if not isinstance(data, dict) or not isinstance(data.get("suites"), dict):
         bad("suites", "missing or not a mapping")
+    if data.get("version") != SUITES_VERSION:
+        bad("version", "%r: this generator makes the scenarios of suites version %d (docs/scenarios.md)"
+            % (data.get("version"), SUITES_VERSION))
     seeds = data.get("seeds")
     if not isinstance(seeds, dict):
         bad("seeds", "missing or not a mapping")
@@ -350,12 +368,12 @@ def _mark_disc(grid, blocked, center, radius):
 
 def robot_free_mask(grid, obstacles=(), static_people=()):
     """Cells where the robot's centre may be: static map, obstacles and standing people
-    inflated by INFLATION."""
+    inflated by INFLATION, obstacles and standing people by CAREFUL_PAD."""
     blocked = ~grid.robot_free
     for obs in obstacles:
-        _mark_obstacle(grid, blocked, obs, INFLATION)
+        _mark_obstacle(grid, blocked, obs, CAREFUL_PAD)
     for p in static_people:
-        _mark_disc(grid, blocked, p, PERSON_RADIUS + INFLATION)
+        _mark_disc(grid, blocked, p, PERSON_RADIUS + CAREFUL_PAD)
     return ~blocked
 
 
@@ -645,7 +663,7 @@ def _place_obstacles(grid, rng, n, start, goal, route, free):
                    < rad + obstacle_circumradius(o) + 0.2 for o in obstacles):
                 continue
             blocked = ~free
-            touches = _mark_obstacle(grid, blocked, obs, INFLATION)
+            touches = _mark_obstacle(grid, blocked, obs, CAREFUL_PAD)
             trial = ~blocked
             # a blob that touches nothing blocked cannot split the free space
             if touches and not connected(trial, s_cell, g_cell):
@@ -709,7 +727,7 @@ def _place_static_people(grid, rng, n, start, goal, route, obstacles, free):
             blocked = ~free
             touches = False
             for m in members:
-                touches |= _mark_disc(grid, blocked, m, PERSON_RADIUS + INFLATION)
+                touches |= _mark_disc(grid, blocked, m, PERSON_RADIUS + CAREFUL_PAD)
             trial = ~blocked
             # (members overlap each other, so a group of 2-3 always gets the full check)
             if touches and not connected(trial, s_cell, g_cell):
@@ -738,7 +756,10 @@ def _place_walking_people(grid, rng, n, start, goal, route, obstacles, static_pe
     for _ in range(n):
         for _try in range(100):
             p, d = rs.at(rng.uniform(0.15, 0.85) * L)
-            if walk_clearance(grid, obstacles, [p])[0] < WALK_CLEARANCE + 0.01:
+            if walk_clearance(grid, obstacles, [p])[0] < max(WALK_CLEARANCE + 0.01, CROSSING_CLEARANCE):
+                continue
+            if len(statics) and (np.hypot(statics[:, 0] - p[0], statics[:, 1] - p[1]) - PERSON_RADIUS).min() \
+                    < CROSSING_CLEARANCE:
                 continue
             # a fan of lines through p at WALK_ANGLES to the route; how far a person may
             # walk from p along each line in both directions

@@ -243,6 +243,11 @@ def test_suites_file_rejects_overlapping_seeds():
     del data["seeds"]["val"]
     with pytest.raises(gen.ScenarioError, match=r"suites\.yaml: seeds\.val\.first_seed: "):
         gen._check_suites_file(data)
+    data = copy.deepcopy(good)
+    data["version"] = 1                              # a file made for the version-1 guarantees
+    with pytest.raises(gen.ScenarioError, match=r"suites\.yaml: version: 1: this generator makes the scenarios "
+                       r"of suites version 2"):
+        gen._check_suites_file(data)
 
 
 def _key(scn):
@@ -283,6 +288,30 @@ def test_generate_suite_names_and_seeds(samples):
         assert [s["name"] for s in scns] == ["%s_%s_%05d" % (suite, split, i)
                                              for i in range(len(seeds))]
         assert all(s["suite"] == suite and s["map"] == COUNTS[suite][0] for s in scns)
+
+
+def _crossings(a, b, route):
+    """Points where segment a-b crosses the polyline."""
+    out = []
+    p, r = np.asarray(a, float), np.asarray(b, float) - np.asarray(a, float)
+    for q0, q1 in zip(route[:-1], route[1:]):
+        q, t2 = np.asarray(q0, float), np.asarray(q1, float) - np.asarray(q0, float)
+        den = r[0] * t2[1] - r[1] * t2[0]
+        if abs(den) < 1e-12:
+            continue
+        d = q - p
+        t = (d[0] * t2[1] - d[1] * t2[0]) / den
+        u = (d[0] * r[1] - d[1] * r[0]) / den
+        if -1e-3 <= t <= 1 + 1e-3 and -1e-3 <= u <= 1 + 1e-3:
+            out.append(p + t * r)
+    return out
+
+
+def _clearance(grid, obs, statics, pt):
+    c = float(gen.walk_clearance(grid, obs, [pt])[0])
+    for q in statics:
+        c = min(c, math.dist(q["start"], pt) - gen.PERSON_RADIUS)
+    return c
 
 
 @pytest.mark.parametrize("suite,split", _split_names())
@@ -348,6 +377,11 @@ def test_scenario_properties(samples, suite, split):
             # the walking route crosses the robot's route, one end on each side
             assert gen.polylines_intersect(np.asarray([a, b]), route, tol=1e-2), name
             assert gen.polylines_intersect(gen.walking_polyline(p), route, tol=1e-2), name
+            # ... in a passage at least 2 m wide (suites version 2): no pacing in a door
+            crossings = _crossings(a, b, route)
+            assert crossings, name
+            clear = max(_clearance(grid, obs, statics, c) for c in crossings)
+            assert clear >= gen.CROSSING_CLEARANCE - 0.02, "%s: a walker crosses the route where only %.2f m is free" % (name, clear)
 
 
 def test_yaml_files_round_trip(tmp_path):

@@ -17,6 +17,11 @@
 # sha256("<suite>:<seed>"), so equal seeds in different suites still give different
 # scenarios. Test suites are never tuned on: planners and controllers are tuned on V7
 # (below), learned policies are chosen on the val splits.
+# version: the generator's guarantees (docs/scenarios.md#what-the-generator-guarantees);
+# version 2 (0.12) inflates obstacles and standing people by 0.7 m on the route and keeps
+# walkers' crossings out of passages narrower than 2 m. Scenarios of version 1 (0.11 and
+# earlier) had the same names and seeds and other contents.
+version: 2
 time_limit: 90.0
 seeds:
   train: {first_seed: 0}
