@@ -6,6 +6,6 @@ Header header          # stamp: ROS time of the episode's first (STARTED) or las
 uint8 event
 uint32 episode
 string scenario
-string outcome         # ENDED: "reached", "tipped" or "timeout" (docs/metrics.md)
+string outcome         # ENDED: "reached", "tipped", "timeout" or "aborted" (sim/end_episode; docs/metrics.md)
 float64 duration       # s of simulated time in the episode
 uint64 ticks

@@ -5,6 +5,8 @@
 // ~lockstep_timeout wall seconds, else keeps the last command and counts a missed
 // deadline), then integrates to t + control_period. Free-running: ticks are paced by
 // the wall clock times ~rate_factor and the latest command is used.
+// Services: sim/load_scenario (a new episode), sim/reset (the scenario again) and
+// sim/end_episode (ends the running episode now, outcome "aborted").
 #include <ros/ros.h>
 #include <ros/callback_queue.h>
 #include <rosgraph_msgs/Clock.h>
@@ -21,6 +23,7 @@
 #include <memory>
 #include <string>
 
+#include "deep_local_nav/EndEpisode.h"
 #include "deep_local_nav/EpisodeEvent.h"
 #include "deep_local_nav/LoadScenario.h"
 #include "deep_local_nav/SimState.h"
@@ -68,6 +71,7 @@ class SimNode {
     cmd_sub_ = nh_.subscribe("cmd_vel", 10, &SimNode::onCommand, this, ros::TransportHints().tcpNoDelay());
     load_srv_ = nh_.advertiseService("sim/load_scenario", &SimNode::onLoadScenario, this);
     reset_srv_ = nh_.advertiseService("sim/reset", &SimNode::onReset, this);
+    end_srv_ = nh_.advertiseService("sim/end_episode", &SimNode::onEndEpisode, this);
     (void)pnh;
     startEpisode(params_.scenario_path);
     const auto& rc = params_.sim.robot;
@@ -82,7 +86,10 @@ class SimNode {
     const double wall_period = params_.sim.control_period / params_.rate_factor;
     bool starting = true;
     while (ros::ok()) {
-      if (starting) publishEvent(deep_local_nav::EpisodeEvent::STARTED, "");
+      if (starting) {
+        publishEvent(deep_local_nav::EpisodeEvent::STARTED, "");
+        running_episode_ = episode_;
+      }
       starting = false;
       const uint64_t commands_before = commands_received_;
       publishTick();
@@ -90,14 +97,22 @@ class SimNode {
         waitForCommand(commands_before);
       } else {
         next_tick += ros::WallDuration(wall_period);
-        while (ros::ok() && ros::WallTime::now() < next_tick && !reload_requested_)
+        while (ros::ok() && ros::WallTime::now() < next_tick && !reload_requested_ && !end_requested_)
           ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(std::min(0.005, wall_period)));
       }
       if (!ros::ok()) break;
       if (reload_requested_) {
         reload_requested_ = false;
+        end_requested_ = false;
         starting = true;
         continue;  // new episode: publish its first tick before stepping
+      }
+      if (end_requested_) {  // sim/end_episode: the tick published last is the episode's final state
+        end_requested_ = false;
+        if (endEpisode("aborted", end_reason_)) break;
+        starting = true;
+        next_tick = ros::WallTime::now();
+        continue;
       }
       world_->setCommand(last_v_, last_w_);
       world_->step();
@@ -106,17 +121,7 @@ class SimNode {
       const char* outcome = episodeOutcome();
       if (outcome && params_.on_episode_end != "continue") {
         publishTick();  // the final state belongs in the record too
-        publishEvent(deep_local_nav::EpisodeEvent::ENDED, outcome);
-        std::printf("sim_node: episode %u ended: %s after %.1f s\n", episode_, outcome, world_->time());
-        std::fflush(stdout);
-        if (params_.on_episode_end == "exit") {
-          // roscpp sends asynchronously: linger so the last messages leave before exit.
-          const ros::WallTime linger = ros::WallTime::now() + ros::WallDuration(0.3);
-          while (ros::ok() && ros::WallTime::now() < linger)
-            ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.01));
-          break;
-        }
-        waitForNextEpisode();
+        if (endEpisode(outcome, "")) break;
         starting = true;
         next_tick = ros::WallTime::now();
       }
@@ -137,6 +142,25 @@ class SimNode {
     if (r.tipped) return "tipped";
     if (world_->time() >= world_->scenario().time_limit - 1e-9) return "timeout";
     return nullptr;
+  }
+
+  // Publishes ENDED and then exits (true) or pauses until the next episode (false), per
+  // ~on_episode_end.
+  bool endEpisode(const std::string& outcome, const std::string& reason) {
+    publishEvent(deep_local_nav::EpisodeEvent::ENDED, outcome);
+    running_episode_ = 0;
+    std::printf("sim_node: episode %u ended: %s after %.1f s%s\n", episode_, outcome.c_str(), world_->time(),
+                reason.empty() ? "" : (" (" + reason + ")").c_str());
+    std::fflush(stdout);
+    if (params_.on_episode_end == "exit") {
+      // roscpp sends asynchronously: linger so the last messages leave before exit.
+      const ros::WallTime linger = ros::WallTime::now() + ros::WallDuration(0.3);
+      while (ros::ok() && ros::WallTime::now() < linger)
+        ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.01));
+      return true;
+    }
+    waitForNextEpisode();
+    return false;
   }
 
   void publishEvent(uint8_t event, const std::string& outcome) {
@@ -197,6 +221,7 @@ class SimNode {
     try {
       startEpisode(req.path);
       reload_requested_ = true;
+      running_episode_ = 0;
       res.ok = true;
       res.message = "loaded " + req.path;
     } catch (const std::exception& e) {
@@ -211,6 +236,23 @@ class SimNode {
   bool onReset(std_srvs::Empty::Request&, std_srvs::Empty::Response&) {
     startEpisode(scenario_path_);
     reload_requested_ = true;
+    running_episode_ = 0;
+    return true;
+  }
+
+  bool onEndEpisode(deep_local_nav::EndEpisode::Request& req, deep_local_nav::EndEpisode::Response& res) {
+    if (params_.on_episode_end == "continue") {
+      res.ok = false;
+      res.message = "episodes do not end with ~on_episode_end continue";
+    } else if (req.episode == 0 || req.episode != running_episode_) {
+      res.ok = false;
+      res.message = "episode " + std::to_string(req.episode) + " is not running";
+    } else {
+      end_requested_ = true;
+      end_reason_ = req.reason;
+      res.ok = true;
+      res.message = "ending episode " + std::to_string(req.episode);
+    }
     return true;
   }
 
@@ -233,7 +275,7 @@ class SimNode {
 
   void waitForCommand(uint64_t commands_before) {
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(params_.lockstep_timeout);
-    while (ros::ok() && commands_received_ == commands_before && !reload_requested_) {
+    while (ros::ok() && commands_received_ == commands_before && !reload_requested_ && !end_requested_) {
       const double left = (deadline - ros::WallTime::now()).toSec();
       if (left <= 0.0) {
         ++missed_deadlines_;
@@ -351,7 +393,7 @@ class SimNode {
   std::unique_ptr<dln::sim::World> world_;
   ros::Publisher clock_pub_, scan_pub_, odom_pub_, tf_pub_, persons_pub_, state_pub_, episode_pub_;
   ros::Subscriber cmd_sub_;
-  ros::ServiceServer load_srv_, reset_srv_;
+  ros::ServiceServer load_srv_, reset_srv_, end_srv_;
   tf2_ros::StaticTransformBroadcaster static_tf_;
   std::string scenario_path_;
   double clock_offset_ = 0.0;
@@ -360,6 +402,9 @@ class SimNode {
   uint64_t commands_received_ = 0;
   double last_v_ = 0.0, last_w_ = 0.0;
   bool reload_requested_ = false;
+  bool end_requested_ = false;
+  std::string end_reason_;
+  uint32_t running_episode_ = 0;  // between its STARTED and ENDED events; 0: none
   static constexpr uint64_t kWarmupTicks = 20;  // excluded from the real-time factor (connections settle)
   uint64_t total_ticks_ = 0;
   ros::WallTime warm_wall_;
