@@ -89,11 +89,9 @@ def cmd_generate(args):
 
 
 def cmd_render(args):
-    scn = generator.load_scenario(args.scenario)
-    try:
-        generator.load_map(scn["map"])
-    except generator.ScenarioError as e:
-        raise generator.ScenarioError("%s: map: %s" % (args.scenario, e))
+    from dln.worlds import map_search
+    scn = generator.load_scenario(args.scenario)   # its map found, as the sim finds it
+    scn = dict(scn, map=map_search.resolve_map(scn["map"], args.scenario, map_search.search_dirs()))
     from dln.worlds import render      # matplotlib only when rendering
     out = args.out or os.path.splitext(args.scenario)[0] + ".png"
     d = os.path.dirname(out)

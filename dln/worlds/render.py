@@ -128,7 +128,7 @@ def render_scenario(scn, out_path, dpi=110, show_route=True, overlay=None, subti
     title = scn.get("name") or "%s seed %d" % (scn.get("suite", "scenario"), scn["seed"])
     ax.set_title("%s   (map %s, seed %d)\n%d obstacles, %d static people in %d group%s, "
                  "%d walking, start-goal %.1f m, time limit %.0f s"
-                 % (title, scn["map"], scn["seed"], len(scn.get("obstacles", []) or []),
+                 % (title, grid.name, scn["seed"], len(scn.get("obstacles", []) or []),
                     n_static, len(groups), "" if len(groups) == 1 else "s", n_walk, dist,
                     scn.get("time_limit", 90.0)),
                  fontsize=10)
