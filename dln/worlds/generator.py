@@ -4,6 +4,7 @@
     generate_suite(suite, split)     -> list of scenario dicts, split "train", "test" or "val"
     write_scenario(scenario, path)   /  write_scenarios(scenarios, out_dir) -> paths
     load_scenario(path)              -> validated scenario dict (ScenarioError if bad)
+    validate_scenario(scenario)      -> the schema, and the goal against the map (planner's rule)
     robot_route(scenario)            -> the robot's shortest route (N x 2 array, metres)
 
 A (suite, seed) pair always gives the identical dict: the only randomness is a
@@ -1003,8 +1004,12 @@ def _vec(v, n):
     return isinstance(v, list) and len(v) == n and all(_is_num(x) for x in v)
 
 
-def validate_scenario(scn, where="<scenario>"):
-    """Checks a scenario dict against the schema; raises ScenarioError (one line)."""
+def validate_scenario(scn, where="<scenario>", path=None, map_dirs=()):
+    """Checks a scenario dict against the schema, and its goal against its map as
+    src/scenario's validateAgainstMap does (goal_problem); raises ScenarioError (one line).
+    The map is found as the simulator finds it (dln/worlds/map_search.py): beside the
+    scenario file `path` (None: a dict without a file), then in map_dirs, $DLN_MAP_DIR and
+    worlds/maps."""
     def bad(field, why):
         raise ScenarioError("%s: %s: %s" % (where, field, why))
 
@@ -1078,11 +1083,71 @@ def validate_scenario(scn, where="<scenario>"):
                 bad(f + ".speed", "must be a number >= 0")
             if "loop" in p and not isinstance(p["loop"], bool):
                 bad(f + ".loop", "must be true or false")
+    from dln.worlds import map_search
+    try:
+        map_yaml = map_search.resolve_map(scn["map"], path, map_search.search_dirs(map_dirs), where=where)
+    except map_search.MapNotFound as e:
+        raise ScenarioError(str(e)) from None
+    why = goal_problem(load_map(map_yaml), obstacles, scn["goal"])
+    if why:
+        bad("goal", why)
     return scn
 
 
-def load_scenario(path):
-    """Reads and validates a scenario file; ScenarioError (one line) on any problem."""
+GOAL_CLEARANCE = 0.2   # m, goal to walls and the map's edge (validateAgainstMap's goal_clearance)
+
+
+def goal_problem(grid, obstacles, goal, robot_radius=ROBOT_RADIUS, clearance=GOAL_CLEARANCE):
+    """Why the global planner could not plan to `goal` on this map with these obstacles, in
+    the words and order of src/scenario's validateAgainstMap, or None: the goal inside the
+    map and not in a non-free cell; outside the planner's lethal zone (src/planning/cost_grid.cpp:
+    the goal cell's centre at least robot_radius from every non-free cell's centre, rounded
+    as the planner rounds: float cells times the map message's float resolution);
+    `clearance` from walls and the map's edge; robot_radius from every obstacle."""
+    x, y = float(goal[0]), float(goal[1])
+    x0, y0 = grid.origin
+    pt = "(%.6g, %.6g)" % (x, y)
+    if not grid.inside(x, y):
+        return "%s is outside the map (x in [%.6g, %.6g), y in [%.6g, %.6g))" % (
+            pt, x0, x0 + grid.width_m, y0, y0 + grid.height_m)
+    ix, iy = grid.cell(x, y)
+    if not grid.free[iy, ix]:
+        return "%s is inside a wall (a map cell that is not free)" % pt
+    k = int(math.ceil(max(robot_radius, clearance) / grid.res)) + 1
+    r0, c0 = max(iy - k, 0), max(ix - k, 0)
+    rows, cols = np.nonzero(~grid.free[r0:iy + k + 1, c0:ix + k + 1])
+    rows, cols = rows + r0, cols + c0
+    if len(rows):
+        centre = np.hypot(cols - ix, rows - iy).astype(np.float32).astype(np.float64) * float(np.float32(grid.res))
+        j = int(np.argmin(centre))
+        if centre[j] < robot_radius:
+            return ("%s is in the global planner's lethal zone: its cell's centre is %.6g m from a wall cell at "
+                    "(%.6g, %.6g), closer than the robot radius %.6g m"
+                    % ((pt, centre[j]) + tuple(grid.center(cols[j], rows[j])) + (robot_radius,)))
+    cx0, cy0 = x0 + cols * grid.res, y0 + rows * grid.res           # the cells' lower-left corners
+    to_square = np.hypot(np.maximum(np.maximum(cx0 - x, 0.0), x - (cx0 + grid.res)),
+                         np.maximum(np.maximum(cy0 - y, 0.0), y - (cy0 + grid.res)))
+    edge = min(x - x0, x0 + grid.width_m - x, y - y0, y0 + grid.height_m - y)
+    near = float(to_square.min()) if len(rows) else math.inf
+    if min(near, edge) < clearance:
+        what = "the edge of the map" if edge <= near else "a wall cell at (%.6g, %.6g)" % grid.center(
+            cols[np.argmin(to_square)], rows[np.argmin(to_square)])
+        return "%s is %.6g m from %s, closer than the goal clearance %.6g m" % (pt, min(near, edge), what, clearance)
+    dist = [obstacle_distance(o, [(x, y)])[0] for o in obstacles]
+    for i, d in enumerate(dist):
+        if d <= 0.0:
+            return "%s is inside obstacles[%d]" % (pt, i)
+        if d < clearance:
+            return "%s is %.6g m from obstacles[%d], closer than the goal clearance %.6g m" % (pt, d, i, clearance)
+    for i, d in enumerate(dist):
+        if d < robot_radius:
+            return "%s is %.6g m from obstacles[%d], closer than the robot radius %.6g m" % (pt, d, i, robot_radius)
+    return None
+
+
+def load_scenario(path, map_dirs=()):
+    """Reads and validates a scenario file (its map looked up beside it, then in map_dirs,
+    $DLN_MAP_DIR and worlds/maps); ScenarioError (one line) on any problem."""
     if not os.path.exists(path):
         raise ScenarioError("%s: no such file" % path)
     if os.path.isdir(path):
@@ -1097,4 +1162,4 @@ def load_scenario(path):
             path, where, str(getattr(e, "problem", None) or e).splitlines()[0]))
     except (OSError, UnicodeDecodeError) as e:
         raise ScenarioError("%s: cannot read: %s" % (path, e))
-    return validate_scenario(scn, where=path)
+    return validate_scenario(scn, where=path, path=path, map_dirs=map_dirs)

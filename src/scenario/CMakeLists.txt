@@ -13,4 +13,4 @@ set_target_properties(scenario PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(scenario_check tools/scenario_check.cpp)
 target_compile_options(scenario_check PRIVATE ${DLN_WARNINGS})
-target_link_libraries(scenario_check PRIVATE scenario)
+target_link_libraries(scenario_check PRIVATE scenario dln_robot)

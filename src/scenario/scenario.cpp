@@ -221,10 +221,12 @@ Blocked nearestBlocked(const OccupancyMap& m, Point2D p, double max_dist) {
   const auto clampIndex = [](double v, int n) {
     return static_cast<int>(std::clamp(v, 0.0, static_cast<double>(n - 1)));
   };
-  const int c0 = clampIndex(std::floor((p.x - max_dist - x0) / m.resolution), m.width);
-  const int c1 = clampIndex(std::floor((p.x + max_dist - x0) / m.resolution), m.width);
-  const int r0 = clampIndex(std::floor((p.y - max_dist - y0) / m.resolution), m.height);
-  const int r1 = clampIndex(std::floor((p.y + max_dist - y0) / m.resolution), m.height);
+  // one cell more on each side: a cell whose edge is max_dist away can fall outside the
+  // window by rounding
+  const int c0 = clampIndex(std::floor((p.x - max_dist - x0) / m.resolution) - 1, m.width);
+  const int c1 = clampIndex(std::floor((p.x + max_dist - x0) / m.resolution) + 1, m.width);
+  const int r0 = clampIndex(std::floor((p.y - max_dist - y0) / m.resolution) - 1, m.height);
+  const int r1 = clampIndex(std::floor((p.y + max_dist - y0) / m.resolution) + 1, m.height);
   for (int r = r0; r <= r1; ++r) {
     for (int c = c0; c <= c1; ++c) {
       const int8_t v = m.at(c, r);
@@ -280,6 +282,52 @@ void requireClear(const Scenario& s, const OccupancyMap& m, Point2D p, double cl
       fail(file, field,
            pointText(p) + (d <= 0.0 ? " is inside " : " is " + num(d) + " m from ") + idx("obstacles", i) +
                (d <= 0.0 ? "" : ", closer than the " + clearance_name + " " + num(clearance) + " m"));
+    }
+  }
+}
+
+// The goal with the global planner's rule (src/planning/cost_grid.cpp): its cell is lethal
+// when the cell's centre is closer than robot_radius to the centre of a non-free cell
+// (occupied or unknown), and the planner refuses such a goal. The distance is rounded as
+// the planner's is (a float distance in cells times the map message's float resolution), so
+// that a goal exactly robot_radius away gets the planner's verdict.
+void requireGoalOutsideLethalZone(const OccupancyMap& m, Point2D g, double robot_radius, const std::string& file) {
+  int gc = 0;
+  int gr = 0;
+  if (!m.worldToCell(g.x, g.y, &gc, &gr)) return;  // requireInside reports it
+  const double resolution = static_cast<float>(m.resolution);
+  const int reach = static_cast<int>(std::ceil(robot_radius / m.resolution)) + 1;
+  double best = std::numeric_limits<double>::infinity();
+  int best_c = 0;
+  int best_r = 0;
+  for (int r = std::max(gr - reach, 0); r <= std::min(gr + reach, m.height - 1); ++r) {
+    for (int c = std::max(gc - reach, 0); c <= std::min(gc + reach, m.width - 1); ++c) {
+      if (m.at(c, r) == OccupancyMap::kFree) continue;
+      const double d = static_cast<float>(std::hypot(c - gc, r - gr)) * resolution;
+      if (d < best) {
+        best = d;
+        best_c = c;
+        best_r = r;
+      }
+    }
+  }
+  if (best < robot_radius) {
+    fail(file, "goal",
+         pointText(g) + " is in the global planner's lethal zone: its cell's centre is " + num(best) + " m from " +
+             (m.at(best_c, best_r) == OccupancyMap::kOccupied ? "an occupied" : "an unknown") + " cell at " +
+             pointText(m.cellCenter(best_c, best_r)) + ", closer than the robot radius " + num(robot_radius) + " m");
+  }
+}
+
+// Scenario obstacles are not in the planner's map but in the robot's way all the same: the
+// goal keeps robot_radius from their footprints.
+void requireGoalClearOfObstacles(const Scenario& s, double robot_radius, const std::string& file) {
+  for (size_t i = 0; i < s.obstacles.size(); ++i) {
+    const double d = distanceToObstacle(s.obstacles[i], s.goal);
+    if (d < robot_radius) {
+      fail(file, "goal",
+           pointText(s.goal) + (d <= 0.0 ? " is inside " : " is " + num(d) + " m from ") + idx("obstacles", i) +
+               (d <= 0.0 ? "" : ", closer than the robot radius " + num(robot_radius) + " m"));
     }
   }
 }
@@ -461,7 +509,10 @@ void validateAgainstMap(const Scenario& s, const OccupancyMap& m, double robot_r
     requireInside(m, s.obstacles[i].center, file, idx("obstacles", i) + ".center");
   }
   requireClear(s, m, start, robot_radius, "robot radius", file, "start");
+  requireNotInWall(m, s.goal, file, "goal");
+  requireGoalOutsideLethalZone(m, s.goal, robot_radius, file);
   requireClear(s, m, s.goal, goal_clearance, "goal clearance", file, "goal");
+  requireGoalClearOfObstacles(s, robot_radius, file);
   for (size_t i = 0; i < s.people.size(); ++i) {
     const PersonSpec& p = s.people[i];
     const std::string base = idx("people", i);

@@ -13,7 +13,7 @@ function(dln_gtest test_name)
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 30)
 endfunction()
 
-dln_gtest(test_scenario scenario)
+dln_gtest(test_scenario scenario planning dln_robot)
 dln_gtest(test_social_force social_force)
 dln_gtest(test_sim sim)
 dln_gtest(test_planning planning scenario)

@@ -13,6 +13,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "dln/planning/cost_grid.hpp"
+#include "dln/robot_description.hpp"
 #include "dln/scenario/scenario.hpp"
 
 namespace fs = std::filesystem;
@@ -628,7 +630,7 @@ TEST_F(ValidateFixture, RejectsBadPlacements) {
   expectBad([](Scenario& s) { s.start = {-1.0, 2.0, 0.0}; }, "start", "outside the map");
   expectBad([](Scenario& s) { s.goal = {12.0, 5.0}; }, "goal", "outside the map");
   expectBad([](Scenario& s) { s.goal = {5.25, 1.0}; }, "goal", "inside a wall");
-  expectBad([](Scenario& s) { s.goal = {5.65, 1.0}; }, "goal", "goal clearance");
+  expectBad([](Scenario& s) { s.goal = {5.65, 1.0}; }, "goal", "lethal zone");
   expectBad([](Scenario& s) { s.goal = {2.0, 6.1}; }, "goal", "obstacles[0]");
   expectBad([](Scenario& s) { s.obstacles[0].center = {11.0, 6.0}; }, "obstacles[0].center", "outside");
   expectBad([](Scenario& s) { s.people[0].start = {5.2, 1.0}; }, "people[0].start", "wall");
@@ -649,4 +651,97 @@ TEST_F(ValidateFixture, RejectsBadPlacements) {
   s.start = {2.0, 2.0, 0.0};
   s.goal = {5.2, 3.0};
   expectError([&] { validateAgainstMap(s, map_, 0.0, 0.0); }, "goal", "inside a wall");
+  // The goal clearance (to walls and the map's edge) still holds for a point robot.
+  s.goal = {5.65, 1.0};
+  expectError([&] { validateAgainstMap(s, map_, 0.0); }, "goal", "goal clearance");
+  s.goal = {9.75, 5.0};
+  expectError([&] { validateAgainstMap(s, map_, 0.0); }, "goal", "goal clearance");
+}
+
+// The goal keeps the robot's radius from walls and obstacles, measured as the global planner
+// measures its lethal zone: cell centre to cell centre.
+TEST_F(ValidateFixture, RejectsGoalsInTheRobotsInflation) {
+  const auto expectBadGoal = [&](Point2D goal, const std::string& needle) {
+    Scenario s = ok_;
+    s.goal = goal;
+    expectError([&] { validateAgainstMap(s, map_, 0.45); }, "goal", needle);
+  };
+  // The wall block's last column is x in [5.4, 5.5) (centre 5.45). A goal in the cell of
+  // centre 5.85 is 0.4 m away: lethal, although 0.35 m from the wall's edge clears the
+  // goal clearance (0.2 m). The cell of centre 5.95 is 0.5 m away: fine.
+  expectBadGoal({5.85, 1.0}, "lethal zone");
+  expectBadGoal({5.81, 1.0}, "closer than the robot radius 0.45 m");
+  // The unknown patch (x in [7, 8), y in [1, 2)) counts as an obstacle too: the cell of
+  // centre y 0.65 is 0.4 m from its lowest row's centres (y 1.05).
+  expectBadGoal({7.5, 0.65}, "an unknown cell");
+  Scenario s = ok_;
+  s.goal = {5.95, 1.0};
+  EXPECT_NO_THROW(validateAgainstMap(s, map_, 0.45));
+  s.goal = {5.99, 1.0};
+  EXPECT_NO_THROW(validateAgainstMap(s, map_, 0.45));
+  // The robot's radius, not a fixed clearance: a thinner robot may go closer.
+  s.goal = {5.85, 1.0};
+  EXPECT_NO_THROW(validateAgainstMap(s, map_, 0.35));
+  // Obstacles: obstacles[1] is a cylinder of radius 0.3 at (3.5, 2); 0.4 m from its
+  // footprint fails, 0.5 m passes.
+  expectBadGoal({3.5, 2.7}, "obstacles[1], closer than the robot radius");
+  s.goal = {3.5, 2.8};
+  EXPECT_NO_THROW(validateAgainstMap(s, map_, 0.45));
+  expectBadGoal({3.5, 2.1}, "inside obstacles[1]");
+}
+
+// Validation and the global planner's cost grid (src/planning) agree on every goal cell of
+// the map: a goal that validates can be planned to, and one in the lethal zone is refused.
+// At 0.05 m, cells exactly 9 cells (0.45 m) from a straight wall are on the rule's boundary.
+TEST_F(ValidateFixture, GoalRuleMatchesThePlannersCostGrid) {
+  Scenario s = ok_;
+  s.obstacles.clear();
+  s.people.clear();
+  for (const double resolution : {0.1, 0.05}) {
+    const OccupancyMap m = loadMap(writeMapYaml("res.yaml", "map.pgm", resolution));
+    dln::planning::OccupancyGrid grid;  // as the map server publishes it (a float resolution)
+    grid.width = m.width;
+    grid.height = m.height;
+    grid.resolution = static_cast<float>(m.resolution);
+    grid.origin_x = m.origin_x;
+    grid.origin_y = m.origin_y;
+    grid.data = m.data;
+    const dln::planning::CostGrid costs(grid, dln::planning::CostGridConfig{});
+    ASSERT_EQ(dln::planning::CostGridConfig{}.robot_radius, dln::robot::kCircumscribedRadius);
+    int accepted = 0;
+    int refused = 0;
+    for (int r = 0; r < m.height; ++r) {
+      for (int c = 0; c < m.width; ++c) {
+        s.goal = m.cellCenter(c, r);
+        bool valid = true;
+        try {
+          validateAgainstMap(s, m, dln::robot::kCircumscribedRadius, 0.0);
+        } catch (const ScenarioError&) {
+          valid = false;
+        }
+        EXPECT_EQ(valid, costs.traversable(dln::planning::Cell{c, r}))
+            << "resolution " << resolution << ", goal " << s.goal.x << ", " << s.goal.y;
+        (valid ? accepted : refused) += 1;
+      }
+    }
+    EXPECT_GT(accepted, 2000) << resolution;
+    EXPECT_GT(refused, 2000) << resolution;
+  }
+  // the boundary: 9 cells right of the wall block's last column (x in [2.7, 2.75)) at 0.05 m
+  const OccupancyMap fine = loadMap(writeMapYaml("fine.yaml", "map.pgm", 0.05));
+  s.start = {1.0, 1.0, 0.0};
+  s.goal = fine.cellCenter(54 + 9, 30);
+  EXPECT_NO_THROW(validateAgainstMap(s, fine, 0.45, 0.0));
+  s.goal = fine.cellCenter(54 + 8, 30);
+  expectError([&] { validateAgainstMap(s, fine, 0.45, 0.0); }, "goal", "lethal zone");
+}
+
+// The bug report's example: the foyer's reception desk.
+TEST(ValidateFoyer, GoalInTheReceptionDeskIsRejected) {
+  const std::string dir = std::string(DLN_SOURCE_DIR) + "/worlds/maps";
+  Scenario s = loadScenario(std::string(DLN_SOURCE_DIR) + "/worlds/scenarios/foyer_default.yaml");
+  const OccupancyMap m = loadMap(resolveMapPath(s, {dir}));
+  EXPECT_NO_THROW(validateAgainstMap(s, m, dln::robot::kCircumscribedRadius));
+  s.goal = {12.5, 17.5};
+  expectError([&] { validateAgainstMap(s, m, dln::robot::kCircumscribedRadius); }, "goal", "lethal zone");
 }

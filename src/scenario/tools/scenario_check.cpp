@@ -1,6 +1,7 @@
 // scenario_check [--map-dir DIR]... FILE...
-// Loads each scenario, resolves and loads its map, validates it against the map (robot
-// radius 0.45 m) and prints "OK <file>"; errors go to stderr, one line each. Exit status:
+// Loads each scenario, resolves and loads its map, validates it against the map (the robot's
+// circumscribed radius of config/robot.yaml, also the global planner's lethal zone around
+// the goal) and prints "OK <file>"; errors go to stderr, one line each. Exit status:
 // 0 all valid, 1 some file invalid, 2 usage. Without --map-dir, the directories in the
 // environment variable DLN_MAP_DIR (':'-separated) are searched.
 #include <cstdlib>
@@ -11,15 +12,16 @@
 #include <string>
 #include <vector>
 
+#include "dln/robot_description.hpp"
 #include "dln/scenario/scenario.hpp"
 
 namespace {
 
-constexpr double kRobotRadius = 0.45;
+constexpr double kRobotRadius = dln::robot::kCircumscribedRadius;
 
 int usage(std::ostream& os, int rc) {
   os << "usage: scenario_check [--map-dir DIR]... FILE...\n"
-        "  Validates scenario YAML files against their maps (robot radius 0.45 m).\n"
+        "  Validates scenario YAML files against their maps (robot radius " << kRobotRadius << " m).\n"
         "  Maps are looked up beside each scenario, then in each --map-dir\n"
         "  (default: the ':'-separated directories in $DLN_MAP_DIR).\n";
   return rc;

@@ -127,7 +127,11 @@ std::string resolveMapPath(const Scenario& scenario, const std::vector<std::stri
 
 // Checks the scenario against its map: start, goal, people and obstacles inside the map;
 // start and goal not inside a wall or obstacle (with the robot's radius for start,
-// goal_clearance for the goal); people not inside walls. Throws ScenarioError.
+// goal_clearance for the goal, to walls and the map's edge); the goal outside the global
+// planner's lethal zone (src/planning/cost_grid.cpp: its cell's centre at least robot_radius
+// from every occupied or unknown cell's centre) and at least robot_radius from the
+// scenario's obstacles, so that a scenario that validates can be planned to; people not
+// inside walls. Throws ScenarioError.
 void validateAgainstMap(const Scenario& scenario, const OccupancyMap& map, double robot_radius,
                         double goal_clearance = 0.2);
 
