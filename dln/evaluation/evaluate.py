@@ -2,9 +2,13 @@
 
 Runs the test scenarios of E4 (100), E5 (100), E6 (50) and E7 (50) for navstack, gc, tc and
 proposed through the whole ROS stack in lockstep, with parallel workers that each own a ROS
-master and nodes (dln/ros/episode_worker.py); one worker set per (method, map). Every
-episode's bag is scored by the referee (dln/evaluation/referee.py) into OUT/episodes.csv
-(resumable: finished (method, scenario) pairs are skipped). At the end it writes
+master and nodes (dln/ros/episode_worker.py); one worker set per (method, map). With
+--scenario-dir, every scenario of a folder instead, on any map_server map it names (found
+beside the scenario, then in --map-dir, $DLN_MAP_DIR and worlds/maps: dln/worlds/map_search.py).
+Every episode's bag is scored by the referee (dln/evaluation/referee.py) into OUT/episodes.csv
+(resumable: finished (method, scenario) pairs are skipped); its column `failure` holds the
+global planner's reason when it gave up on the goal (the episode is then ended at once and
+counts as not reached). At the end it writes
 OUT/summary.csv (method, suite, episodes, running_time_min, distance_m, linear_vel_mps,
 rg_pct, failures, c, pc, ps), OUT/table.md laid out like Table II, bar plots per metric
 (OUT/bars.png), sample trajectories per suite (OUT/trajectories_SUITE.png) and the proposed
@@ -24,28 +28,42 @@ SUITES = ["E4", "E5", "E6", "E7"]
 METHODS = ["navstack", "expert", "gc", "tc", "proposed"]
 CLASSICAL = ("navstack", "expert")  # navstack_node's two modes; the others are learned policies
 TITLES = {"navstack": "Nav. Stack", "expert": "Expert", "gc": "GC", "tc": "TC", "proposed": "Proposed"}
-FIELDS = ["method", "suite", "name", "scenario", "bag", "wall_s", "error"] + referee.EPISODE_FIELDS
+FIELDS = ["method", "suite", "name", "scenario", "bag", "wall_s", "error", "failure"] + referee.EPISODE_FIELDS
 SUMMARY = ["method", "suite", "episodes", "running_time_min", "distance_m", "linear_vel_mps", "rg_pct", "failures",
            "c", "pc", "ps"]
 
 
+def scenario_map(path, scn, map_dirs):
+    """The map YAML of a scenario file (dln/worlds/map_search.py); SystemExit with one line
+    naming the file, the field map and the places searched when it is nowhere."""
+    from dln.worlds import map_search
+    try:
+        return map_search.resolve_map(scn.get("map", "foyer"), path, map_dirs)
+    except map_search.MapNotFound as e:
+        raise SystemExit(f"evaluate: error: {e}") from None
+
+
 def scenario_tasks(args, out):
-    """(suite, name, path, map) of every scenario to run."""
+    """(suite, name, path, map YAML) of every scenario to run."""
     import yaml
     from dln.worlds import generator
     tasks = []
     if args.scenario_dir:
-        files = sorted(f for f in os.listdir(args.scenario_dir) if f.endswith(".yaml"))
-        if args.limit:
-            files = files[:args.limit]
-        for f in files:
+        for f in sorted(f for f in os.listdir(args.scenario_dir) if f.endswith(".yaml")):
             path = os.path.join(os.path.abspath(args.scenario_dir), f)
-            with open(path) as fh:
-                scn = yaml.safe_load(fh)
-            if scn.get("map", "foyer") not in ("foyer", "lab"):
-                raise SystemExit(f"evaluate: error: {path}: map {scn.get('map')!r}: the workers serve worlds/maps "
-                                 "(foyer, lab) only")
-            tasks.append((scn.get("suite", "custom"), os.path.splitext(f)[0], path, scn.get("map", "foyer")))
+            try:
+                with open(path) as fh:
+                    scn = yaml.safe_load(fh)
+            except (OSError, yaml.YAMLError) as e:
+                raise SystemExit(f"evaluate: error: {path}: cannot read: {str(e).splitlines()[0]}") from None
+            if not isinstance(scn, dict):
+                raise SystemExit(f"evaluate: error: {path}: not a scenario (a YAML mapping)")
+            if "image" in scn and "resolution" in scn and "goal" not in scn:
+                continue  # a map beside the scenarios that name it
+            tasks.append((scn.get("suite", "custom"), os.path.splitext(f)[0], path,
+                          scenario_map(path, scn, args.map_dirs)))
+            if args.limit and len(tasks) == args.limit:
+                break
         return tasks
     for suite in args.suites.split(","):
         seeds = generator.suite_seeds(suite, args.split)
@@ -60,14 +78,39 @@ def scenario_tasks(args, out):
                 os.makedirs(os.path.dirname(path), exist_ok=True)
                 generator.write_scenario(generator.generate(suite, seed, name=name), path)
             with open(path) as fh:
-                tasks.append((suite, name, path, yaml.safe_load(fh).get("map", "foyer")))
+                tasks.append((suite, name, path, scenario_map(path, yaml.safe_load(fh), args.map_dirs)))
     return tasks
 
 
-def run_group(method, map_name, tasks, args, out, writer, index, bar):
-    """Runs `tasks` (dicts) of one method on one map with args.workers workers; an episode
-    that errs is retried once, then recorded with its error."""
-    extra = ["--controller", "navstack" if method in CLASSICAL else method, "--map", map_name]
+def open_index(path, rows):
+    """episodes.csv opened for appending rows of FIELDS, and its writer. An index written
+    before a column was added is rewritten with today's header first (that column empty)."""
+    header = None
+    if os.path.exists(path):
+        with open(path, newline="") as f:
+            header = next(csv.reader(f), None)
+    if header is not None and header != FIELDS:
+        tmp = path + ".tmp"
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=FIELDS, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(rows)
+        os.replace(tmp, path)
+        header = FIELDS
+    index = open(path, "a", newline="")
+    writer = csv.DictWriter(index, fieldnames=FIELDS, extrasaction="ignore")
+    if header is None:
+        writer.writeheader()
+    return index, writer
+
+
+def run_group(method, map_name, map_yaml, tasks, args, out, writer, index, bar):
+    """Runs `tasks` (dicts) of one method on one map (map_yaml; map_name names its workers)
+    with args.workers workers; an episode that errs is retried once, then recorded with its
+    error."""
+    extra = ["--controller", "navstack" if method in CLASSICAL else method, "--map", map_yaml]
+    for d in args.map_dirs:
+        extra += ["--map-dir", d]
     if args.models and method not in CLASSICAL:
         extra += ["--model-dir", os.path.join(os.path.abspath(args.models), method)]
     for item in args.planner_param:
@@ -82,7 +125,8 @@ def run_group(method, map_name, tasks, args, out, writer, index, bar):
             retried.add(task["name"])
             return [task]
         row = {"method": method, "suite": task["suite"], "name": task["name"], "scenario": task["scenario"],
-               "bag": task["bag"], "wall_s": result.get("wall_s", ""), "error": result.get("error", "")}
+               "bag": task["bag"], "wall_s": result.get("wall_s", ""), "error": result.get("error", ""),
+               "failure": result.get("failure", "")}
         if result.get("ok"):
             row.update({k: result.get(k, "") for k in referee.EPISODE_FIELDS})
         writer.writerow(row)
@@ -138,13 +182,13 @@ def write_comparison(summary, out):
         f.write("Ours / paper (Pokle et al. 2019, Table II).\n\n" + "\n".join(lines) + "\n")
 
 
-def plots(rows, summary, out, suites, methods):
+def plots(rows, summary, out, suites, methods, map_dirs=()):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
     import yaml
-    from dln.worlds import render
+    from dln.worlds import map_search, render
     metrics = [("rg_pct", "RG (%)"), ("running_time_min", "running time (min)"), ("distance_m", "distance (m)"),
                ("linear_vel_mps", "linear vel. (m/s)"), ("c", "C events"), ("pc", "PC events"), ("ps", "PS events")]
     fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.2))
@@ -168,6 +212,10 @@ def plots(rows, summary, out, suites, methods):
                 continue
             with open(r["scenario"]) as f:
                 scn = yaml.safe_load(f)
+            try:  # the map file itself: a user's map is not in worlds/maps
+                scn = dict(scn, map=map_search.resolve_map(scn.get("map", "foyer"), r["scenario"], map_dirs))
+            except map_search.MapNotFound:
+                continue
             render.render_episode(scn, r["bag"], os.path.join(out, f"trajectory_{suite}_{method}.png"),
                                   subtitle=f"{TITLES.get(method, method)}: {r['outcome']} in {float(r['duration_s']):.1f} s",
                                   dpi=70)
@@ -209,7 +257,12 @@ def main(argv=None):
                         "scenarios (docs/scenarios.md), for tuning and choosing only")
     p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
     p.add_argument("--out", default=os.path.join(REPO, "results", "evaluation"))
-    p.add_argument("--scenario-dir", default=None, help="run every *.yaml of this folder instead of the suites")
+    p.add_argument("--scenario-dir", default=None, help="run every scenario (*.yaml) of this folder instead of the "
+                   "suites; map YAMLs in it are skipped")
+    p.add_argument("--map-dir", action="append", default=[], metavar="DIR",
+                   help="folder of map_server maps (YAML + image) that scenarios name, searched after the "
+                   "scenario's own folder and before $DLN_MAP_DIR and worlds/maps (repeatable; DIR may be "
+                   "':'-separated)")
     p.add_argument("--models", default=None, help="folder holding proposed/, gc/, tc/ policies (default: the "
                    "shipped models/), e.g. scripts/train's OUT/models")
     p.add_argument("--workers", type=int, default=2)
@@ -219,6 +272,12 @@ def main(argv=None):
     p.add_argument("--episode-timeout", type=float, default=300.0, help="wall seconds before a worker counts as hung")
     args = p.parse_args(argv)
     from tqdm import tqdm
+    from dln.worlds import map_search
+    for d in map_search.split_dirs(args.map_dir):
+        if not os.path.isdir(d):
+            print(f"evaluate: error: --map-dir {d}: no such folder", file=sys.stderr)
+            return 2
+    args.map_dirs = map_search.search_dirs(args.map_dir)
     methods = [m for m in args.methods.split(",") if m]
     for m in methods:
         if m not in METHODS:
@@ -249,22 +308,23 @@ def main(argv=None):
     todo = [(m, s) for m in methods for s in scenarios if (m, s[1]) not in done]
     print(f"evaluate: {len(scenarios)} scenarios x {len(methods)} methods, {len(scenarios) * len(methods) - len(todo)} "
           f"already done, {len(todo)} to run with {args.workers} workers -> {out}", flush=True)
-    new = not os.path.exists(index_path)
-    index = open(index_path, "a", newline="")
-    writer = csv.DictWriter(index, fieldnames=FIELDS, extrasaction="ignore")
-    if new:
-        writer.writeheader()
+    index, writer = open_index(index_path, rows)
     t0 = time.time()
     bar = tqdm(total=len(todo), unit="ep", dynamic_ncols=True, file=sys.stderr)
     try:
-        groups = {}
-        for method, (suite, name, path, map_name) in todo:
-            groups.setdefault((method, map_name), []).append(
+        groups, map_names = {}, {}
+        for method, (suite, name, path, map_yaml) in todo:
+            groups.setdefault((method, map_yaml), []).append(
                 {"name": name, "suite": suite, "scenario": path, "method": "baseline" if method == "navstack" else method,
                  "bag": os.path.join(out, "bags", f"{name}_{method}.bag")})
-        for (method, map_name), tasks in groups.items():
-            bar.set_description(f"{method} ({map_name})")
-            run_group(method, map_name, tasks, args, out, writer, index, bar)
+            if map_yaml not in map_names:  # the map's file name; two maps of one name are told apart
+                stem = os.path.splitext(os.path.basename(map_yaml))[0]
+                taken = set(map_names.values())
+                map_names[map_yaml] = stem if stem not in taken else next(
+                    f"{stem}{i}" for i in range(2, len(taken) + 3) if f"{stem}{i}" not in taken)
+        for (method, map_yaml), tasks in groups.items():
+            bar.set_description(f"{method} ({map_names[map_yaml]})")
+            run_group(method, map_names[map_yaml], map_yaml, tasks, args, out, writer, index, bar)
     except KeyboardInterrupt:
         print("evaluate: interrupted; finished episodes are kept (rerun to resume)", file=sys.stderr)
         return 130
@@ -275,7 +335,7 @@ def main(argv=None):
     rows = read_index(index_path)
     suites = sorted({r["suite"] for r in rows}, key=lambda s: (len(s), s))
     summary = write_summary(rows, out, [m for m in METHODS if m in methods], suites)
-    plots(rows, summary, out, suites, [m for m in METHODS if m in methods])
+    plots(rows, summary, out, suites, [m for m in METHODS if m in methods], args.map_dirs)
     print(f"evaluate: {len(todo)} episodes in {wall / 60:.1f} min wall; {out}/table.md:", flush=True)
     print(open(os.path.join(out, "table.md")).read(), end="")
     print(f"evaluate: ours beside the paper's Table II: {out}/comparison.md", flush=True)

@@ -9,7 +9,7 @@ Definitions (per episode):
   running time of a suite = sum of durations.
 - distance_m: path length of the true robot pose (sim/state; odometry without sim/state).
 - linear_vel_mps: mean |v| of the odometry over the episode's ticks (suites: over all ticks).
-- reached / outcome: sim/episode's outcome (reached, tipped, timeout); failure = tipped.
+- reached / outcome: sim/episode's outcome (reached, tipped, timeout, aborted); failure = tipped.
 - c_events: rising edges of "the scan's minimum valid range < 0.3 m".
 - pc_events / ps_events: rising edges, per person id, of "robot-person centre distance
   < 0.5 m" / "< 1.2 m" (true positions from sim/state); a person counts again only after

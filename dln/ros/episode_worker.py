@@ -3,7 +3,9 @@ running episode after episode (docs/architecture.md, episodes without restarts).
 
 Protocol: the parent writes one JSON task per line on stdin
   {"name": ..., "scenario": PATH, "method": "expert"|"baseline", "bag": PATH}
-and reads one JSON result per line on stdout. Logs go to stderr. The first line out is
+and reads one JSON result per line on stdout; a result's "failure" is the global planner's
+reason when it gave up on the goal (the episode is then ended at once, its bag written and
+scored as not reached), else "". Logs go to stderr. The first line out is
 {"ready": true, "pids": [...]} (the PIDs of the nodes, so the parent can reap them even
 if this process is killed).
 """
@@ -14,9 +16,9 @@ import sys
 import time
 
 from dln.ros.roslaunchless import REPO, Stack, StackError
+from dln.worlds import map_search
 
 DEEP_METHODS = ("proposed", "gc", "tc")
-MAP_DIR = os.path.join(REPO, "worlds", "maps")
 RECORDER = "/recorder"   # episode_recorder_node: its ~topics are every topic an episode bag holds
 
 
@@ -28,25 +30,32 @@ class EpisodeRunner:
     """Runs episodes on a graph that is already up (sim paused between episodes, planner,
     controller, episode_recorder_node): sends the goal, starts the episode with
     sim/load_scenario, waits for its end, has the recorder write the episode's bag, and
-    returns the referee's metrics of that bag. Used by Worker (its own master and nodes) and
-    by the rostest scenario checks (nodes from the .test file)."""
+    returns the referee's metrics of that bag. When the global planner reports FAILED for
+    the goal (global_plan/status), the episode is ended at once with sim/end_episode
+    (outcome "aborted", not reached) and the result's "failure" holds the planner's reason.
+    Used by Worker (its own master and nodes) and by the rostest scenario checks (nodes from
+    the .test file)."""
 
     def __init__(self, controller, alive=None, recorder=RECORDER):
         import rospy
         from geometry_msgs.msg import PoseStamped
         from deep_local_nav.msg import EpisodeEvent, PlannerStatus
-        from deep_local_nav.srv import LoadScenario, RecordEpisode
+        from deep_local_nav.srv import EndEpisode, LoadScenario, RecordEpisode
         self.rospy = rospy
         self.PoseStamped = PoseStamped
         self.EpisodeEvent = EpisodeEvent
         self.alive = alive or (lambda: None)
         self.events = {}
         self.status = None
+        self.failed = None   # the planner's FAILED status of the current goal
         rospy.Subscriber("/sim/episode", EpisodeEvent, self._on_event, queue_size=100)
         rospy.Subscriber("/global_plan/status", PlannerStatus, self._on_status, queue_size=100)
         self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
         rospy.wait_for_service("/sim/load_scenario", timeout=30.0)
         self.load = rospy.ServiceProxy("/sim/load_scenario", LoadScenario, persistent=True)
+        rospy.wait_for_service("/sim/end_episode", timeout=30.0)
+        self.end = rospy.ServiceProxy("/sim/end_episode", EndEpisode, persistent=True)
+        self.end(0, "")  # connects now (episode 0 never runs): the call that ends an episode is then quick
         try:
             rospy.wait_for_service(recorder + "/record_episode", timeout=30.0)
         except rospy.ROSException:
@@ -62,6 +71,8 @@ class EpisodeRunner:
 
     def _on_status(self, s):
         self.status = s
+        if s.state == s.FAILED and self.failed is None:
+            self.failed = s
 
     def _wait(self, predicate, timeout, what, poll=0.002):
         deadline = time.time() + timeout
@@ -85,6 +96,7 @@ class EpisodeRunner:
         self._wait(lambda: self.status is not None and self.status.state == PlannerStatus.PLANNING
                    and abs(self.status.goal.x - goal.pose.position.x) < 1e-6
                    and abs(self.status.goal.y - goal.pose.position.y) < 1e-6, 10.0, "the planner to take the goal")
+        self.failed = None  # from here on, a FAILED status is about this goal
         wall0 = time.time()
         reply = self.load(scenario_path)
         if not reply.ok:
@@ -92,9 +104,20 @@ class EpisodeRunner:
         ended = (reply.episode, self.EpisodeEvent.ENDED)
         started = (reply.episode, self.EpisodeEvent.STARTED)
         # a whole episode: polled every 20 ms (2 ms would cost the busy machine ~1% for nothing)
-        self._wait(lambda: ended in self.events and started in self.events, episode_timeout, "the episode to end",
-                   poll=0.02)
+        self._wait(lambda: (ended in self.events and started in self.events) or self.failed is not None,
+                   episode_timeout, "the episode to end", poll=0.02)
+        failure = ""
+        if ended not in self.events:  # the planner gave up on the goal: end the episode now
+            failure = " ".join(self.failed.reason.split()) or "the global planner failed (no reason given)"
+            try:
+                self.end(reply.episode, failure)  # refused only when the episode has just ended by itself
+            except self.rospy.ServiceException as e:
+                raise StackError(f"sim/end_episode: {e}") from None
+            self._wait(lambda: ended in self.events and started in self.events, 10.0,
+                       "the sim to end the episode", poll=0.02)
         end_event, start_event = self.events[ended], self.events[started]
+        if end_event.outcome != "aborted":
+            failure = ""  # it ended by itself (reached, tipped, timeout) before the end took effect
         path = bag
         if path is None:
             fd, path = tempfile.mkstemp(prefix="dln_episode_", suffix=".bag")
@@ -115,7 +138,7 @@ class EpisodeRunner:
                 os.remove(path)
         return {"ok": True, "outcome": end_event.outcome, "duration_s": round(end_event.duration, 2),
                 "ticks": end_event.ticks, "bag": bag, "bag_bytes": written.bytes if bag else 0,
-                "wall_s": round(time.time() - wall0, 2), **metrics}
+                "wall_s": round(time.time() - wall0, 2), **metrics, "failure": failure}
 
     @staticmethod
     def _metrics(path):
@@ -133,14 +156,22 @@ class EpisodeRunner:
 
 class Worker:
     def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
-                 lockstep=True, controller_cpus=None, navstack_params=None, policy_form="auto", planner_params=None):
-        """controller: navstack (serves the tasks' expert / baseline methods) or a deep
+                 lockstep=True, controller_cpus=None, navstack_params=None, policy_form="auto", planner_params=None,
+                 map_dirs=()):
+        """first_map: the map the map server serves, a map YAML or a scenario's `map` value
+        looked up as the sim does (dln/worlds/map_search.py: beside first_scenario, then
+        map_dirs, $DLN_MAP_DIR, worlds/maps); None: first_scenario's own map. Every task's
+        scenario must name the same map file.
+        controller: navstack (serves the tasks' expert / baseline methods) or a deep
         policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD).
         controller_cpus: pin the controller node to these CPUs (roslaunchless.controller_cpus).
         navstack_params: more private parameters of navstack_node ({"expert/social_weight": "9"}).
         policy_form: deep_nav_node's ~policy_form (auto, stock or accelerated).
         planner_params: more private parameters of global_planner_node ({"obstacle_layer": "false"})."""
         self.controller = controller
+        self.map_dirs = map_search.search_dirs(map_dirs)
+        self.map_yaml = os.path.realpath(self._scenario_map(first_scenario, None if first_map is None else
+                                                            {"map": first_map}))
         self.stack = Stack(log_dir)
         self.stack.start_master(use_sim_time=False)
         os.environ["ROS_MASTER_URI"] = self.stack.uri
@@ -150,10 +181,10 @@ class Worker:
         # process (and cost a rospy delivery) on every tick. Every node starts after the param.
         rospy.init_node("episode_worker", anonymous=True, disable_signals=True)
         self.stack.set_param("/use_sim_time", True)
-        self.map_name = first_map
-        self.map_proc = self.stack.node("map_server", "map_server_node", {"map": os.path.join(MAP_DIR, first_map + ".yaml")})
+        self.map_proc = self.stack.node("map_server", "map_server_node", {"map": self.map_yaml})
         self.stack.node("sim", "sim_node", {
-            "scenario": first_scenario, "map_dirs": MAP_DIR, "start_paused": "true", "on_episode_end": "pause",
+            "scenario": first_scenario, "map_dirs": ":".join(self.map_dirs), "start_paused": "true",
+            "on_episode_end": "pause",
             "min_state_subscribers": 1, "lockstep_timeout": lockstep_timeout, "lockstep": "true" if lockstep else "false"})
         self.stack.node("global_planner", "global_planner_node", dict(planner_params or {}))
         if controller == "navstack":
@@ -174,12 +205,24 @@ class Worker:
     def pids(self):
         return [p.pid for _, p, _ in self.stack.procs]
 
+    def _scenario_map(self, path, scenario=None):
+        """The map YAML of a scenario file, found as the sim finds it; StackError if nowhere."""
+        if scenario is None:
+            import yaml
+            with open(path) as f:
+                scenario = yaml.safe_load(f)
+        try:
+            return map_search.resolve_map(scenario.get("map", "foyer"), path, self.map_dirs)
+        except map_search.MapNotFound as e:
+            raise StackError(str(e)) from None
+
     def run(self, task, episode_timeout):
         import yaml
         with open(task["scenario"]) as f:
             scenario = yaml.safe_load(f)
-        if scenario.get("map", "foyer") != self.map_name:
-            raise StackError(f"scenario map {scenario.get('map')} != worker map {self.map_name}")
+        map_yaml = os.path.realpath(self._scenario_map(task["scenario"], scenario))
+        if map_yaml != self.map_yaml:
+            raise StackError(f"{task['scenario']}: map: {map_yaml} is not the worker's map {self.map_yaml}")
         if self.controller == "navstack":
             self.runner.rospy.set_param("/navstack/mode", task["method"])
         result = self.runner.run(task["scenario"], scenario["goal"], episode_timeout, task["bag"])
@@ -195,7 +238,9 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--log-dir", required=True)
     parser.add_argument("--first-scenario", required=True)
-    parser.add_argument("--map", default="foyer")
+    parser.add_argument("--map", default=None, help="map YAML or name (default: the first scenario's map)")
+    parser.add_argument("--map-dir", action="append", default=[], help="map folder searched after the scenario's "
+                        "own (repeatable, ':'-separated allowed), before $DLN_MAP_DIR and worlds/maps")
     parser.add_argument("--episode-timeout", type=float, default=120.0)
     parser.add_argument("--lockstep-timeout", type=float, default=2.0)
     parser.add_argument("--controller", default="navstack", help="navstack, proposed, gc or tc")
@@ -211,7 +256,7 @@ def main():
     try:
         worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout, args.controller,
                         args.model_dir, navstack_params=navstack_params, policy_form=args.policy_form,
-                        planner_params=planner_params)
+                        planner_params=planner_params, map_dirs=args.map_dir)
     except Exception as err:  # noqa: BLE001 - reported to the parent as one line
         out.write(json.dumps({"ready": False, "error": str(err)}) + "\n")
         out.flush()

@@ -4,7 +4,10 @@ It starts a ROS master on a free 127.0.0.1 port and every node as a plain proces
 collection/evaluation worker of dln/ros/episode_worker.py, in-process): map server,
 sim, global planner and the controller (deep_nav_node with the shipped policy, or
 navstack_node), records the episode's bag, then scores it (dln/evaluation/referee.py) and draws
-the trajectory. Every process it started is reaped on success, failure and Ctrl-C.
+the trajectory. The scenario's map may be any map_server map (YAML + image): it is looked up
+beside the scenario, then in --map-dir, $DLN_MAP_DIR and worlds/maps (dln/worlds/map_search.py).
+When the global planner gives up on the goal, the episode stops at once and navigate exits
+with the planner's reason. Every process it started is reaped on success, failure and Ctrl-C.
 """
 import argparse
 import math
@@ -29,6 +32,10 @@ def parse_args(argv=None):
     p.add_argument("--model-dir", default=None, help="policy folder (default models/METHOD)")
     p.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"),
                    help="auto (default): the accelerated form where its kernels load, else the stock float32 file")
+    p.add_argument("--map-dir", action="append", default=[], metavar="DIR",
+                   help="folder of map_server maps (YAML + image) that the scenario may name, searched after the "
+                   "scenario's own folder and before $DLN_MAP_DIR and worlds/maps (repeatable; DIR may be "
+                   "':'-separated)")
     p.add_argument("--out", default=None, help="output folder (default results/navigate/SCENARIO_METHOD)")
     p.add_argument("--realtime", action="store_true", help="free-running at wall-clock speed instead of lockstep")
     p.add_argument("--no-record", action="store_true", help="do not keep the bag (it is still scored)")
@@ -158,12 +165,17 @@ def main(argv=None):
         return run_robot(args)
     import subprocess
     import yaml
+    from dln.worlds import map_search
     try:
         scenario = resolve_scenario(args)
     except ValueError as e:
         return fail(str(e))
-    check = subprocess.run([os.path.join(BIN, "scenario_check"), "--map-dir", os.path.join(REPO, "worlds", "maps"),
-                            scenario], capture_output=True, text=True)
+    for d in map_search.split_dirs(args.map_dir):
+        if not os.path.isdir(d):
+            return fail(f"--map-dir {d}: no such folder")
+    map_dirs = map_search.search_dirs(args.map_dir)
+    check = subprocess.run([os.path.join(BIN, "scenario_check")] + [a for d in map_dirs for a in ("--map-dir", d)]
+                           + ["--", scenario], capture_output=True, text=True)
     if check.returncode != 0:
         return fail((check.stderr or check.stdout).strip())
     deep = args.method in ("proposed", "gc", "tc")
@@ -176,6 +188,10 @@ def main(argv=None):
             return fail(str(e))
     with open(scenario) as f:
         scn = yaml.safe_load(f)
+    try:
+        map_yaml = map_search.resolve_map(scn.get("map", "foyer"), scenario, map_dirs)
+    except map_search.MapNotFound as e:
+        return fail(str(e))
     name = os.path.splitext(os.path.basename(scenario))[0]
     out = os.path.abspath(args.out or os.path.join(REPO, "results", "navigate", f"{name}_{args.method}"))
     os.makedirs(out, exist_ok=True)
@@ -186,9 +202,10 @@ def main(argv=None):
     try:  # the worker's Stack reaps every process it started at exit, on SIGINT and SIGTERM too
         controller = "navstack" if args.method in ("navstack", "expert") else args.method
         from dln.ros.roslaunchless import controller_cpus
-        worker = Worker(os.path.join(out, "logs"), scenario, scn.get("map", "foyer"), 2.0, controller,
+        worker = Worker(os.path.join(out, "logs"), scenario, map_yaml, 2.0, controller,
                         args.model_dir, lockstep=not args.realtime,
-                        controller_cpus=None if args.no_pin else controller_cpus(), policy_form=args.policy_form)
+                        controller_cpus=None if args.no_pin else controller_cpus(), policy_form=args.policy_form,
+                        map_dirs=map_dirs)
         print(f"navigate: ROS master on {worker.stack.uri}; scenario {scenario}; method {args.method}"
               + (f" ({card['parameters']} parameters, trained on {card.get('training', {}).get('samples', '?')} "
                  f"samples)" if deep else "") + (", real time" if args.realtime else ", lockstep"), flush=True)
@@ -205,6 +222,11 @@ def main(argv=None):
         result = worker.run(task, episode_timeout=limit * (1.5 if args.realtime else 1.0) + 120.0)
         if not result.get("ok"):
             return fail(result.get("error", "episode failed"))
+        if result.get("failure"):
+            if args.no_record:
+                os.remove(bag)
+            return fail(f"the global planner failed: {result['failure']}; episode stopped after "
+                        f"{result['duration_s']:.1f} s simulated" + ("" if args.no_record else f" (bag {bag})"))
     except StackError as e:
         return fail(str(e))
     except KeyboardInterrupt:
@@ -228,8 +250,9 @@ def main(argv=None):
         f"path/plan {result['path_ratio']:.2f}" if result.get("path_ratio") not in (None, "") else "no plan"]))
     png = os.path.join(out, f"{name}_{args.method}.png")
     from dln.worlds import render
-    render.render_episode(scn, bag, png, subtitle=f"{args.method}: {result['outcome']} in {result['duration_s']:.1f} s, "
-                                                  f"{result.get('distance_m', 0):.1f} m")
+    render.render_episode(dict(scn, map=map_yaml), bag, png,
+                          subtitle=f"{args.method}: {result['outcome']} in {result['duration_s']:.1f} s, "
+                                   f"{result.get('distance_m', 0):.1f} m")
     print(f"navigate: trajectory {png}")
     if args.no_record:
         os.remove(bag)

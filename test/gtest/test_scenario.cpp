@@ -736,7 +736,7 @@ TEST_F(ValidateFixture, GoalRuleMatchesThePlannersCostGrid) {
   expectError([&] { validateAgainstMap(s, fine, 0.45, 0.0); }, "goal", "lethal zone");
 }
 
-// The bug report's example: the foyer's reception desk.
+// A goal inside the foyer's reception desk (it used to pass).
 TEST(ValidateFoyer, GoalInTheReceptionDeskIsRejected) {
   const std::string dir = std::string(DLN_SOURCE_DIR) + "/worlds/maps";
   Scenario s = loadScenario(std::string(DLN_SOURCE_DIR) + "/worlds/scenarios/foyer_default.yaml");

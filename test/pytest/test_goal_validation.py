@@ -55,7 +55,7 @@ def python_error(path):
 
 
 def test_goal_in_the_reception_desk_is_rejected(tmp_path):
-    """The bug report's example: goal [12.5, 17.5] on the foyer lies in the reception desk."""
+    """goal [12.5, 17.5] on the foyer lies in the reception desk (it used to pass)."""
     path = with_goal(tmp_path, "desk", (12.5, 17.5))
     for err in (python_error(path), scenario_check([path])[path]):
         assert err is not None and "\n" not in err
