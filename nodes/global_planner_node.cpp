@@ -134,6 +134,13 @@ nav_msgs::OccupancyGrid toOccupancy(const pl::CostGrid& g, const std_msgs::Heade
   return m;
 }
 
+bool samePoints(const std::vector<pl::Point>& a, const std::vector<pl::Point>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i].x != b[i].x || a[i].y != b[i].y) return false;
+  return true;
+}
+
 class GlobalPlannerNode {
  public:
   GlobalPlannerNode(ros::NodeHandle& nh, Params params)
@@ -342,6 +349,7 @@ class GlobalPlannerNode {
   bool plan(const pl::Point& robot, const std_msgs::Header& header) {
     need_plan_ = false;
     std::string why = plan_reason_;
+    const pl::GlobalPath previous = path_;
     const auto t0 = std::chrono::steady_clock::now();
     try {
       if (layer_) {
@@ -364,13 +372,19 @@ class GlobalPlannerNode {
       return false;
     }
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    last_plan_time_ = best_time_ = header.stamp.toSec();
+    if (plans_ > 0 && samePoints(previous.points, path_.points)) {
+      // the same path again: nothing to tell the controllers (a new message would restart
+      // their own progress watches); the progress watch starts over
+      best_remaining_ = along_.empty() ? 0.0 : along_.back() - along_[hint_];
+      return true;
+    }
     ++plans_;
     hint_ = 0;
     along_.assign(path_.points.size(), 0.0);
     for (size_t i = 1; i < path_.points.size(); ++i)
       along_[i] = along_[i - 1] + std::hypot(path_.points[i].x - path_.points[i - 1].x,
                                              path_.points[i].y - path_.points[i - 1].y);
-    last_plan_time_ = best_time_ = header.stamp.toSec();
     best_remaining_ = along_.empty() ? 0.0 : along_.back();
     if (path_.start_moved) ROS_WARN("global_planner: the robot is inside an obstacle's inflation; planned from the nearest free cell");
     if (plans_ > 1) ROS_INFO("global_planner: plan %u (%s), %.1f m, %.1f ms", plans_, why.c_str(), path_.length(), ms);
