@@ -86,11 +86,14 @@ def _detour(grid, start, goal, route):
     return 0.0 if empty is None else G.polyline_length(route) - G.polyline_length(empty)
 
 
-def audit_episode(row):
-    """The audit of one episodes.csv row: a dict of progress, stuck, at, causes."""
+def audit_episode(row, map_dirs=()):
+    """The audit of one episodes.csv row: a dict of progress, stuck, at, causes. The map is
+    found as the simulator finds it (dln.worlds.map_search: the scenario's folder, map_dirs,
+    $DLN_MAP_DIR, worlds/maps)."""
     from dln.worlds import generator as G
+    from dln.worlds import map_search
     scn = G.load_scenario(row["scenario"])
-    grid = G.load_map(scn["map"])
+    grid = G.load_map(map_search.resolve_map(scn["map"], row["scenario"], map_search.search_dirs(map_dirs)))
     start, goal = tuple(scn["start"][:2]), tuple(scn["goal"][:2])
     obstacles = scn.get("obstacles") or []
     people = scn.get("people") or []
@@ -143,7 +146,7 @@ def audit_episode(row):
     return out
 
 
-def audit(eval_dir, methods=None):
+def audit(eval_dir, methods=None, map_dirs=()):
     rows = []
     with open(os.path.join(eval_dir, "episodes.csv")) as f:
         for row in csv.DictReader(f):
@@ -151,7 +154,7 @@ def audit(eval_dir, methods=None):
                 continue
             if row.get("reached") == "True":
                 continue
-            a = audit_episode(row)
+            a = audit_episode(row, map_dirs)
             rows.append({**row, **a})
     return rows
 
@@ -179,10 +182,14 @@ def main(argv=None):
     ap.add_argument("eval_dir")
     ap.add_argument("--methods", default="", help="comma-separated; default every method in episodes.csv")
     ap.add_argument("--out", default="", help="write the markdown table here (default: print it)")
+    ap.add_argument("--map-dir", action="append", default=[], help="more map folders, as scripts/evaluate's")
     args = ap.parse_args(argv)
     if not os.path.exists(os.path.join(args.eval_dir, "episodes.csv")):
         sys.exit("audit: error: %s: no episodes.csv" % args.eval_dir)
-    rows = audit(args.eval_dir, set(filter(None, args.methods.split(","))) or None)
+    try:
+        rows = audit(args.eval_dir, set(filter(None, args.methods.split(","))) or None, args.map_dir)
+    except Exception as e:  # noqa: BLE001 - a bad scenario, map or bag: one line
+        sys.exit("audit: error: %s" % str(e).splitlines()[0])
     text = to_markdown(rows)
     if args.out:
         with open(args.out, "w") as f:

@@ -92,10 +92,11 @@ RECOVERY_CLEAR = 0.08        # m, ... and to every other obstacle
 RECOVERY_HEADING = 1.2       # rad, yaw within this of the direction to the obstacle
 RECOVERY_PEOPLE = 1.2        # m, start to static people and to walking segments
 RECOVERY_WALL = 0.55         # m, start to the nearest wall (the box's half diagonal + 0.1)
-SPLITS = ("train", "test", "val")
+SPLITS = ("train", "test", "val")   # val: choosing and tuning only, never trained or reported on
 # The guarantees' version (docs/scenarios.md): 2 added CAREFUL_PAD and CROSSING_CLEARANCE. A
 # scenario of another version has the same name and seed but other contents.
-SUITES_VERSION = 2   # val: choosing and tuning only, never trained or reported on
+SUITES_VERSION = 2
+ATTEMPTS = 400   # start/goal draws before a seed counts as impossible (lab and office need many)
 
 SCENARIO_KEYS = ("name", "suite", "map", "seed", "time_limit", "start", "goal",
                  "obstacles", "people")
@@ -827,7 +828,7 @@ def generate(suite, seed, name=None):
         raise ValueError("seed must be >= 0")
     grid = load_map(info["map"])
     rng = stable_rng(suite, seed)
-    for _attempt in range(100):
+    for _attempt in range(ATTEMPTS):
         sg = _sample_start_goal(grid, rng)
         if sg is None:
             continue

@@ -51,9 +51,10 @@ def test_progress_stuck_time_and_a_gap_free_episode(tmp_path):
     assert [r["name"] for r in rows] == ["stuck"]          # reached episodes are not audited
     r = rows[0]
     assert abs(r["progress"] - 0.4) < 0.02
-    # stuck: within 1 m of the end, so 60 s plus the last metre of driving
+    # stuck: within 1 m (straight line) of the end, so 60 s plus the last metre or so of
+    # driving along the route (more where the route bends)
     speed = 0.4 * rs.length / 19.9
-    assert 60.0 + 1.0 / speed - 0.2 < r["stuck_s"] < 60.0 + 1.0 / speed + 0.2
+    assert 60.0 + 1.0 / speed - 0.2 < r["stuck_s"] < 60.0 + 1.5 / speed
     assert r["at"] == (float(drive[-1][0]), float(drive[-1][1]))
     assert "oscillation" not in r["causes"]
     text = audit.to_markdown(rows)
