@@ -36,6 +36,9 @@ def parse_args(argv=None):
                    help="folder of map_server maps (YAML + image) that the scenario may name, searched after the "
                    "scenario's own folder and before $DLN_MAP_DIR and worlds/maps (repeatable; DIR may be "
                    "':'-separated)")
+    p.add_argument("--planner-param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a global_planner_node parameter (repeatable), e.g. obstacle_layer=false for the paper's "
+                        "plan once on the static map (docs/planner.md)")
     p.add_argument("--out", default=None, help="output folder (default results/navigate/SCENARIO_METHOD)")
     p.add_argument("--realtime", action="store_true", help="free-running at wall-clock speed instead of lockstep")
     p.add_argument("--no-record", action="store_true", help="do not keep the bag (it is still scored)")
@@ -54,7 +57,12 @@ def parse_args(argv=None):
     r.add_argument("--own-master", action="store_true", help="start a private master on 127.0.0.1 "
                    "(bag replays, tests) instead of using ROS_MASTER_URI")
     r.add_argument("--duration", type=float, default=0.0, help="stop after this many wall seconds (0: Ctrl-C)")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    for item in args.planner_param:
+        if "=" not in item or not item.split("=", 1)[0]:
+            p.error(f"--planner-param {item!r}: expected NAME=VALUE")
+    args.planner_params = dict(item.split("=", 1) for item in args.planner_param)
+    return args
 
 
 def fail(msg):
@@ -122,7 +130,7 @@ def run_robot(args):
         if deep:
             print(f"navigate: policy: {P.describe_loaded(card)}", flush=True)
         stack.node("map_server", "map_server_node", {"map": args.map}, remaps)
-        stack.node("global_planner", "global_planner_node", {}, remaps)
+        stack.node("global_planner", "global_planner_node", args.planner_params, remaps)
         if deep:
             params = {"method": args.method, "lockstep": "false"}
             if args.model_dir:
@@ -205,7 +213,7 @@ def main(argv=None):
         worker = Worker(os.path.join(out, "logs"), scenario, map_yaml, 2.0, controller,
                         args.model_dir, lockstep=not args.realtime,
                         controller_cpus=None if args.no_pin else controller_cpus(), policy_form=args.policy_form,
-                        map_dirs=map_dirs)
+                        map_dirs=map_dirs, planner_params=args.planner_params)
         print(f"navigate: ROS master on {worker.stack.uri}; scenario {scenario}; method {args.method}"
               + (f" ({card['parameters']} parameters, trained on {card.get('training', {}).get('samples', '?')} "
                  f"samples)" if deep else "") + (", real time" if args.realtime else ", lockstep"), flush=True)
