@@ -363,7 +363,8 @@ class GlobalPlannerNode {
           layer_->clear();
           path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_);
         }
-        costmap_pub_.publish(toOccupancy(layer_->marks() ? layer_->combined(*costs_) : *costs_, header));
+        // the grid just planned on; after the fallback the marks are gone and it is the static one
+        costmap_pub_.publish(toOccupancy(layer_->marks() ? combined : *costs_, header));
       } else {
         path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_);
       }
