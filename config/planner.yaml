@@ -5,6 +5,7 @@ occupied_threshold: 65
 unknown_is_obstacle: true
 neutral_cost: 50
 cost_factor: 3
+goal_heuristic: true          # A* bounded by the static map's cost-to-go (false: Dijkstra)
 start_escape_radius: 0.5      # m
 num_waypoints: 10             # G (paper: 10)
 waypoint_spacing: 0.5         # m (paper: 0.5)

@@ -57,6 +57,7 @@ struct Params {
 
 Params readParams(ros::NodeHandle& pnh) {
   Params p;
+  p.planner.dijkstra.goal_heuristic = true;  // this node's default: A* (docs/planner.md)
   constexpr double inf = dln::params::ParamTable::kInf;
   dln::params::ParamTable t;
   t.add("robot_radius", &p.cost.robot_radius, "m, lethal around obstacles (the circumscribed radius)", 0.0, inf);
@@ -66,6 +67,8 @@ Params readParams(ros::NodeHandle& pnh) {
   t.add("unknown_is_obstacle", &p.cost.unknown_is_obstacle, "unknown cells (-1) are obstacles");
   t.add("neutral_cost", &p.planner.dijkstra.neutral_cost, "Dijkstra cost of a free step", 0);
   t.add("cost_factor", &p.planner.dijkstra.cost_factor, "Dijkstra weight of the inflation cost", 0);
+  t.add("goal_heuristic", &p.planner.dijkstra.goal_heuristic,
+        "A* bounded by the static map's cost-to-go to the goal (false: Dijkstra; the same path cost)");
   t.add("start_escape_radius", &p.planner.start_escape_radius, "m searched for a free start cell", 0.0, inf);
   t.add("num_waypoints", &p.sampling.num_points, "points of the down-sampled plan G", 1);
   t.add("waypoint_spacing", &p.sampling.min_spacing, "m, G's minimum spacing", 1e-6, inf);
@@ -355,18 +358,18 @@ class GlobalPlannerNode {
       if (layer_) {
         const pl::CostGrid combined = layer_->combined(*costs_);
         try {
-          path_ = pl::planGlobalPath(combined, robot, *goal_, params_.planner, dijkstra_);
+          path_ = pl::planGlobalPath(combined, robot, *goal_, params_.planner, dijkstra_, costs_.get());
         } catch (const pl::PlanningError& e) {
           // the sensed obstacles close every way: forget them (move_base's clear-costmap
           // recovery) and plan on the static map, which FAILED only if it cannot either
           why += "; no path around the sensed obstacles (" + std::string(e.what()) + "): cleared them";
           layer_->clear();
-          path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_);
+          path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_, costs_.get());
         }
         // the grid just planned on; after the fallback the marks are gone and it is the static one
         costmap_pub_.publish(toOccupancy(layer_->marks() ? combined : *costs_, header));
       } else {
-        path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_);
+        path_ = pl::planGlobalPath(*costs_, robot, *goal_, params_.planner, dijkstra_, costs_.get());
       }
     } catch (const pl::PlanningError& e) {
       failGoal(e.what());

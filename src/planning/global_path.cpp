@@ -50,7 +50,7 @@ double GlobalPath::length() const {
 }
 
 GlobalPath planGlobalPath(const CostGrid& grid, const Point& start, const Point& goal,
-                          const GlobalPlannerConfig& config, Dijkstra& dijkstra) {
+                          const GlobalPlannerConfig& config, Dijkstra& dijkstra, const CostGrid* lower) {
   Cell start_cell, goal_cell;
   if (!grid.worldToCell(start, &start_cell)) throw StartOutsideMap("start " + fmt(start) + " is outside the map");
   if (!grid.worldToCell(goal, &goal_cell)) throw GoalOutsideMap("goal " + fmt(goal) + " is outside the map");
@@ -66,7 +66,7 @@ GlobalPath planGlobalPath(const CostGrid& grid, const Point& start, const Point&
     result.start_moved = true;
   }
   result.start_cell = start_cell;
-  const std::vector<Cell> cells = dijkstra.plan(grid, start_cell, goal_cell);
+  const std::vector<Cell> cells = dijkstra.plan(grid, start_cell, goal_cell, lower);
   if (cells.empty()) throw GoalUnreachable("no path from " + fmt(start) + " to goal " + fmt(goal));
   result.points.reserve(cells.size());
   for (const Cell& c : cells) result.points.push_back(grid.cellCenter(c));

@@ -154,9 +154,7 @@ CostGrid ObstacleLayer::combined(const CostGrid& static_grid) const {
     throw ConfigError("obstacle layer: the static grid is " + std::to_string(static_grid.width()) + "x" +
                       std::to_string(static_grid.height()) + ", the layer " + std::to_string(width_) + "x" +
                       std::to_string(height_));
-  std::vector<uint8_t> extra(slot_.size(), 0);
-  for (int32_t i : marked_) extra[static_cast<size_t>(i)] = 1;
-  return static_grid.withObstacles(extra);
+  return static_grid.withObstacleCells(marked_);
 }
 
 void ObstacleLayer::clear() {

@@ -1,9 +1,14 @@
-// Tests of the global planning core: Dijkstra against a brute-force reference, inflation,
+// Tests of the global planning core: Dijkstra against a brute-force reference, A* against
+// Dijkstra, inflation, the incremental combined grid against the full distance transform,
 // the down-sampled plan G and the sub-goal.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <climits>
 #include <cmath>
 #include <random>
+#include <string>
+#include <utility>
 
 #include "dln/planning/global_path.hpp"
 #include "dln/planning/obstacle_layer.hpp"
@@ -85,6 +90,57 @@ size_t indexOf(const std::vector<Point>& path, const Point& p) {
   return SIZE_MAX;
 }
 
+
+OccupancyGrid foyerMap() {
+  const auto map = dln::scenario::loadMap(std::string(DLN_SOURCE_DIR) + "/worlds/maps/foyer.yaml");
+  return OccupancyGrid{map.width, map.height, map.resolution, map.origin_x, map.origin_y, map.data};
+}
+
+// Sum of the edge weights along a path of neighbouring cells.
+uint64_t pathCost(const CostGrid& g, const std::vector<Cell>& path, const Dijkstra& dj) {
+  uint64_t total = 0;
+  for (size_t i = 1; i < path.size(); ++i)
+    total += dj.edgeWeight(g, path[i], path[i].x != path[i - 1].x && path[i].y != path[i - 1].y);
+  return total;
+}
+
+DijkstraConfig plainDijkstra() { return DijkstraConfig{}; }
+
+DijkstraConfig towardsGoal() {
+  DijkstraConfig c;
+  c.goal_heuristic = true;
+  return c;
+}
+
+// withObstacleCells against withObstacles (the full distance transform) for the same
+// extra obstacles: every cost equal; every distance equal up to robot_radius +
+// inflation_band, and never below the exact one beyond.
+void expectSameCombinedGrid(const CostGrid& grid, const std::vector<int32_t>& cells, const std::string& what) {
+  std::vector<uint8_t> mask(grid.costs().size(), 0);
+  for (int32_t i : cells) mask[static_cast<size_t>(i)] = 1;
+  const CostGrid full = grid.withObstacles(mask);
+  const CostGrid fast = grid.withObstacleCells(cells);
+  ASSERT_EQ(fast.width(), full.width());
+  ASSERT_EQ(fast.height(), full.height());
+  const double reach = grid.config().robot_radius + grid.config().inflation_band;
+  size_t mismatched = 0;
+  for (int y = 0; y < grid.height(); ++y) {
+    for (int x = 0; x < grid.width(); ++x) {
+      const Cell c{x, y};
+      const bool same_cost = fast.cost(c) == full.cost(c);
+      const double d_full = full.obstacleDistance(c), d_fast = fast.obstacleDistance(c);
+      const bool same_distance = d_full <= reach ? d_fast == d_full : d_fast >= d_full;
+      if (!same_cost || !same_distance) {
+        if (++mismatched <= 5)
+          ADD_FAILURE() << what << ": cell " << x << "," << y << " cost " << int(fast.cost(c)) << " vs "
+                        << int(full.cost(c)) << ", distance " << d_fast << " vs " << d_full;
+      }
+    }
+  }
+  EXPECT_EQ(mismatched, 0u) << what;
+  EXPECT_EQ(fast.costs(), full.costs()) << what;
+}
+
 }  // namespace
 
 TEST(Dijkstra, MatchesBruteForceOnRandomGridsWithEqualCosts) {
@@ -135,6 +191,163 @@ TEST(Dijkstra, PathIsConnectedTraversableAndOptimal) {
   EXPECT_GT(planned, 20);
 }
 
+TEST(Dijkstra, AStarFindsThePathCostOfDijkstraOnRandomGrids) {
+  Dijkstra astar(towardsGoal()), dijkstra(plainDijkstra());
+  std::mt19937_64 rng(5);
+  int planned = 0;
+  for (uint64_t seed = 1; seed <= 40; ++seed) {
+    const CostGrid g = randomGrid(41, 29, 300 + seed, seed % 4 == 0);
+    const auto ctc = dijkstra.costToCome(g, {0, 0});
+    std::uniform_int_distribution<int> gx(0, 40), gy(0, 28);
+    for (int k = 0; k < 6; ++k) {
+      const Cell goal{gx(rng), gy(rng)};
+      const auto a = astar.plan(g, {0, 0}, goal);
+      const auto b = dijkstra.plan(g, {0, 0}, goal);
+      if (!g.traversable(goal) || ctc[g.index(goal)] == Dijkstra::kUnreached) {
+        EXPECT_TRUE(a.empty());
+        EXPECT_TRUE(b.empty());
+        continue;
+      }
+      ASSERT_FALSE(a.empty());
+      EXPECT_EQ(a.front(), (Cell{0, 0}));
+      EXPECT_EQ(a.back(), goal);
+      for (size_t i = 1; i < a.size(); ++i) {
+        ASSERT_LE(std::abs(a[i].x - a[i - 1].x), 1);
+        ASSERT_LE(std::abs(a[i].y - a[i - 1].y), 1);
+        ASSERT_TRUE(g.traversable(a[i]));
+      }
+      EXPECT_EQ(pathCost(g, a, astar), ctc[g.index(goal)]) << "seed " << seed;
+      EXPECT_EQ(pathCost(g, b, dijkstra), ctc[g.index(goal)]) << "seed " << seed;
+      EXPECT_LE(astar.lastExpanded(), dijkstra.lastExpanded());
+      ++planned;
+    }
+  }
+  EXPECT_GT(planned, 60);
+}
+
+TEST(Dijkstra, AStarFindsThePathCostOfDijkstraOnTheFoyer) {
+  const CostGrid g(foyerMap(), CostGridConfig{});
+  Dijkstra astar(towardsGoal()), dijkstra(plainDijkstra());
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> px(0, g.width() - 1), py(0, g.height() - 1);
+  std::vector<std::pair<Cell, Cell>> pairs;
+  // corner to corner (the benchmark's), then random free pairs
+  const auto nearestFree = [&](Cell c) {
+    for (int r = 0;; ++r)
+      for (int dy = -r; dy <= r; ++dy)
+        for (int dx = -r; dx <= r; ++dx)
+          if (g.traversable({c.x + dx, c.y + dy})) return Cell{c.x + dx, c.y + dy};
+  };
+  pairs.push_back({nearestFree({2, 2}), nearestFree({g.width() - 3, g.height() - 3})});
+  while (pairs.size() < 12) {
+    const Cell a{px(rng), py(rng)}, b{px(rng), py(rng)};
+    if (g.traversable(a) && g.traversable(b)) pairs.push_back({a, b});
+  }
+  int planned = 0;
+  for (const auto& [start, goal] : pairs) {
+    const auto a = astar.plan(g, start, goal);
+    const size_t a_expanded = astar.lastExpanded();
+    const auto b = dijkstra.plan(g, start, goal);
+    ASSERT_EQ(a.empty(), b.empty());
+    if (a.empty()) continue;
+    EXPECT_EQ(pathCost(g, a, astar), pathCost(g, b, dijkstra));
+    EXPECT_EQ(pathCost(g, a, astar), dijkstra.costToCome(g, start)[g.index(goal)]);
+    EXPECT_LE(a_expanded, dijkstra.lastExpanded());
+    ++planned;
+  }
+  EXPECT_GE(planned, 6);
+}
+
+TEST(Dijkstra, AStarOnALowerBoundGridFindsThePathCostOfDijkstra) {
+  // `lower` costs no more than `grid` anywhere: random raised costs and added obstacles
+  Dijkstra astar(towardsGoal()), dijkstra(plainDijkstra());
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int planned = 0;
+  for (uint64_t seed = 1; seed <= 30; ++seed) {
+    const CostGrid lower = randomGrid(37, 31, 500 + seed, seed % 3 == 0);
+    std::vector<uint8_t> raised = lower.costs();
+    for (auto& c : raised) {
+      if (c >= CostGrid::kLethal) continue;
+      const double r = u(rng);
+      if (r < 0.05) c = CostGrid::kObstacle;
+      else if (r < 0.3) c = static_cast<uint8_t>(c + (CostGrid::kMaxBandCost - c) * u(rng));
+    }
+    raised[0] = lower.costs()[0];
+    const CostGrid grid = CostGrid::fromCosts(37, 31, 0.05, raised);
+    const auto ctc = dijkstra.costToCome(grid, {0, 0});
+    for (int k = 0; k < 5; ++k) {
+      const Cell goal{static_cast<int>(u(rng) * 37), static_cast<int>(u(rng) * 31)};
+      const auto a = astar.plan(grid, {0, 0}, goal, &lower);
+      if (!grid.traversable(goal) || ctc[grid.index(goal)] == Dijkstra::kUnreached) {
+        EXPECT_TRUE(a.empty());
+        continue;
+      }
+      ASSERT_FALSE(a.empty());
+      EXPECT_EQ(a.front(), (Cell{0, 0}));
+      EXPECT_EQ(a.back(), goal);
+      for (size_t i = 1; i < a.size(); ++i) {
+        ASSERT_LE(std::abs(a[i].x - a[i - 1].x), 1);
+        ASSERT_LE(std::abs(a[i].y - a[i - 1].y), 1);
+        ASSERT_TRUE(grid.traversable(a[i]));
+      }
+      EXPECT_EQ(pathCost(grid, a, astar), ctc[grid.index(goal)]) << "seed " << seed;
+      // the same goal on the same lower grid: the cost-to-go is kept
+      const size_t fields = astar.fieldsComputed();
+      EXPECT_EQ(pathCost(grid, astar.plan(grid, {0, 0}, goal, &lower), astar), ctc[grid.index(goal)]);
+      EXPECT_EQ(astar.fieldsComputed(), fields);
+      ++planned;
+    }
+    // not a lower bound (the grid costs less somewhere): the octile bound, still optimal
+    const Cell far{36, 30};
+    if (grid.traversable(far) && lower.traversable(far) && ctc[grid.index(far)] != Dijkstra::kUnreached) {
+      const size_t fields = astar.fieldsComputed();
+      const auto b = astar.plan(lower, {0, 0}, far, &grid);
+      EXPECT_EQ(astar.fieldsComputed(), fields);
+      EXPECT_EQ(pathCost(lower, b, astar), dijkstra.costToCome(lower, {0, 0})[lower.index(far)]);
+    }
+  }
+  EXPECT_GT(planned, 40);
+  const CostGrid small = randomGrid(5, 5, 1, true), wider = randomGrid(6, 5, 1, true);
+  EXPECT_THROW(astar.plan(small, {0, 0}, {0, 0}, &wider), ConfigError);
+}
+
+TEST(Dijkstra, AReplanOnTheFoyersCombinedGridFindsThePathCostOfDijkstra) {
+  const CostGrid grid(foyerMap(), CostGridConfig{});
+  Dijkstra astar(towardsGoal()), dijkstra(plainDijkstra());
+  std::mt19937_64 rng(29);
+  std::uniform_int_distribution<int> px(0, grid.width() - 1), py(0, grid.height() - 1);
+  std::uniform_real_distribution<double> ur(2.0, 10.0);
+  int planned = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    Cell start, goal;
+    do start = {px(rng), py(rng)}; while (!grid.traversable(start));
+    do goal = {px(rng), py(rng)}; while (!grid.traversable(goal));
+    // sensed obstacles: disc outlines, some across the static path
+    const auto static_path = dijkstra.plan(grid, start, goal);
+    std::vector<int32_t> cells;
+    for (int d = 0; d < 6; ++d) {
+      Cell c{px(rng), py(rng)};
+      if (d < 3 && !static_path.empty()) c = static_path[static_path.size() * (d + 1) / 4];
+      const double r = ur(rng);
+      for (int a = 0; a < 360; a += 3) {
+        const Cell m{static_cast<int>(c.x + r * std::cos(a * M_PI / 180)), static_cast<int>(c.y + r * std::sin(a * M_PI / 180))};
+        if (grid.inGrid(m)) cells.push_back(static_cast<int32_t>(grid.index(m)));
+      }
+    }
+    const CostGrid combined = grid.withObstacleCells(cells);
+    if (!combined.traversable(start) || !combined.traversable(goal)) continue;
+    const auto a = astar.plan(combined, start, goal, &grid);
+    const auto b = dijkstra.plan(combined, start, goal);
+    ASSERT_EQ(a.empty(), b.empty()) << "trial " << trial;
+    if (a.empty()) continue;
+    EXPECT_EQ(pathCost(combined, a, astar), pathCost(combined, b, dijkstra)) << "trial " << trial;
+    EXPECT_LE(astar.lastExpanded(), dijkstra.lastExpanded());
+    ++planned;
+  }
+  EXPECT_GE(planned, 5);
+}
+
 TEST(Dijkstra, NoCornerCutting) {
   // Two obstacles touching diagonally: the diagonal gap between them is closed.
   std::vector<uint8_t> costs(9, 0);
@@ -171,6 +384,71 @@ TEST(CostGrid, InflationDistances) {
   CostGridConfig permissive = config;
   permissive.unknown_is_obstacle = false;
   EXPECT_EQ(CostGrid(map, permissive).cost({0, 0}), 0);
+}
+
+TEST(CostGrid, IncrementalCombinedGridEqualsTheFullTransformOnTheFoyer) {
+  const CostGrid grid(foyerMap(), CostGridConfig{});
+  const int n = grid.width() * grid.height();
+  std::mt19937_64 rng(3);
+  std::uniform_int_distribution<int> any(0, n - 1);
+  expectSameCombinedGrid(grid, {}, "no marks");
+  for (int count : {1, 10, 100, 1000, 5000}) {
+    std::vector<int32_t> cells;
+    for (int k = 0; k < count; ++k) cells.push_back(any(rng));  // free, band, lethal, walls; repeats
+    expectSameCombinedGrid(grid, cells, std::to_string(count) + " random cells");
+  }
+  // the obstacle layer's kind of marks: the outlines of discs and boxes, next to each other
+  std::uniform_real_distribution<double> ux(0.0, grid.width()), uy(0.0, grid.height()), ur(2.0, 12.0);
+  for (int set = 0; set < 10; ++set) {
+    std::vector<int32_t> cells;
+    for (int d = 0; d < 8; ++d) {
+      const double cx = ux(rng), cy = uy(rng), r = ur(rng);
+      for (int a = 0; a < 360; a += 2) {
+        const int x = static_cast<int>(cx + r * std::cos(a * M_PI / 180)), y = static_cast<int>(cy + r * std::sin(a * M_PI / 180));
+        if (grid.inGrid({x, y})) cells.push_back(static_cast<int32_t>(grid.index({x, y})));
+      }
+    }
+    expectSameCombinedGrid(grid, cells, "disc outlines, set " + std::to_string(set));
+  }
+}
+
+TEST(CostGrid, IncrementalCombinedGridEqualsTheFullTransformOnRandomMaps) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 30; ++trial) {
+    OccupancyGrid map = emptyMap(30 + trial * 3, 70 - trial);
+    map.resolution = trial % 3 == 0 ? 0.1 : 0.05;
+    for (auto& v : map.data) v = u(rng) < 0.01 ? 100 : (u(rng) < 0.005 ? -1 : 0);
+    CostGridConfig config;
+    config.robot_radius = 0.1 + 0.5 * u(rng);
+    config.inflation_band = trial % 5 == 0 ? 0.0 : 1.5 * u(rng);
+    config.cost_scaling = 1.0 + 5.0 * u(rng);
+    const CostGrid grid(map, config);
+    // The premise of the incremental grid: OpenCV's precise transform is the exact one,
+    // sqrtf of the squared offset in cells to the nearest obstacle cell.
+    std::vector<Cell> obstacles;
+    for (int y = 0; y < grid.height(); ++y)
+      for (int x = 0; x < grid.width(); ++x)
+        if (grid.cost({x, y}) == CostGrid::kObstacle) obstacles.push_back({x, y});
+    for (int y = 0; y < grid.height() && !obstacles.empty(); ++y) {
+      for (int x = 0; x < grid.width(); ++x) {
+        int k = INT32_MAX;
+        for (const Cell& o : obstacles) k = std::min(k, (o.x - x) * (o.x - x) + (o.y - y) * (o.y - y));
+        const double exact = static_cast<float>(std::sqrt(static_cast<float>(k)) * map.resolution);
+        ASSERT_EQ(grid.obstacleDistance({x, y}), exact) << "trial " << trial << " cell " << x << "," << y;
+      }
+    }
+    const int n = grid.width() * grid.height();
+    std::vector<int32_t> cells;
+    const int count = 1 + static_cast<int>(u(rng) * 60);
+    for (int k = 0; k < count; ++k) cells.push_back(static_cast<int32_t>(u(rng) * n));
+    cells.push_back(0);      // corners: windows cut by the border
+    cells.push_back(n - 1);
+    expectSameCombinedGrid(grid, cells, "trial " + std::to_string(trial));
+  }
+  const CostGrid grid(emptyMap(20, 10), CostGridConfig{});
+  EXPECT_THROW(grid.withObstacleCells({200}), ConfigError);
+  EXPECT_THROW(grid.withObstacleCells({-1}), ConfigError);
 }
 
 TEST(GlobalPath, TypedErrors) {
@@ -256,9 +534,7 @@ TEST(SubGoal, TwoMetresAheadThenTheGoal) {
 }
 
 TEST(GlobalPath, FoyerPathKeepsClearOfWalls) {
-  const auto map = dln::scenario::loadMap(std::string(DLN_SOURCE_DIR) + "/worlds/maps/foyer.yaml");
-  const OccupancyGrid grid{map.width, map.height, map.resolution, map.origin_x, map.origin_y, map.data};
-  const CostGrid g(grid, CostGridConfig{});
+  const CostGrid g(foyerMap(), CostGridConfig{});
   Dijkstra dj;
   const Point start{9.0, 9.0}, goal{20.5, 16.6};
   const GlobalPath p = planGlobalPath(g, start, goal, GlobalPlannerConfig{}, dj);

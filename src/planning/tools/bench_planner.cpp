@@ -1,10 +1,15 @@
 // bench_planner [--foyer MAP_YAML] [--repeats N]
-// Times Dijkstra (the search and path extraction, not building the cost grid) on a
+// Times plain Dijkstra (the search and path extraction, not building the cost grid) on a
 // 1000 x 1000 cluttered grid and on the foyer map, corner to corner, and prints the
-// medians as "dijkstra_1000x1000_ms: X" and "dijkstra_foyer_ms: Y". On the foyer it also
+// medians as "dijkstra_1000x1000_ms: X" and "dijkstra_foyer_ms: Y"; "astar_*_ms" are the
+// same searches as the planner runs them, towards the goal (A*). On the foyer it also
 // times the obstacle layer: one 1080-beam scan into the layer ("layer_scan_foyer_ms", the
-// planner's cost per tick) and a replan ("replan_foyer_ms": the combined cost grid with
-// eight sensed obstacles, then the global path corner to corner, as the node replans).
+// planner's cost per tick), the combined cost grid with eight sensed obstacles, built
+// incrementally as the planner does ("combined_grid_foyer_ms") and by a full distance
+// transform ("combined_grid_full_foyer_ms"), and a replan ("replan_foyer_ms": the combined
+// grid, then the global path corner to corner, as the node replans: A* bounded by the
+// cost-to-go on the static grid, computed at the goal's first plan). The first plan for a
+// goal, which computes that cost-to-go, is "plan_new_goal_foyer_ms".
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -55,10 +60,12 @@ Cell nearestTraversable(const CostGrid& grid, Cell c) {
   return c;
 }
 
-double medianMs(const CostGrid& grid, int repeats, size_t* path_cells, size_t* expanded) {
+double medianMs(const CostGrid& grid, int repeats, bool towards_goal, size_t* path_cells, size_t* expanded) {
   const Cell start = nearestTraversable(grid, {2, 2});
   const Cell goal = nearestTraversable(grid, {grid.width() - 3, grid.height() - 3});
-  Dijkstra dijkstra;
+  DijkstraConfig config;
+  config.goal_heuristic = towards_goal;
+  Dijkstra dijkstra(config);
   std::vector<double> ms;
   for (int r = 0; r < repeats; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -87,9 +94,21 @@ std::vector<float> discScan(double x, double y, double yaw, const std::vector<st
   return ranges;
 }
 
+template <typename F>
+double medianOf(int repeats, F&& f) {
+  std::vector<double> ms;
+  for (int r = 0; r < repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(ms.begin(), ms.end());
+  return ms[ms.size() / 2];
+}
+
 struct LayerTimes {
-  double scan_ms = 0.0, replan_ms = 0.0;
-  size_t marks = 0;
+  double scan_ms = 0.0, grid_ms = 0.0, full_grid_ms = 0.0, replan_ms = 0.0, new_goal_ms = 0.0;
+  size_t marks = 0, replan_expanded = 0;
 };
 
 // Eight discs along the foyer's diagonal, seen from three poses; then replans corner to corner.
@@ -122,16 +141,27 @@ LayerTimes timeLayer(const CostGrid& grid, int repeats) {
   }
   const Point start = grid.cellCenter(nearestTraversable(grid, {2, 2}));
   const Point goal = grid.cellCenter(nearestTraversable(grid, {grid.width() - 3, grid.height() - 3}));
-  Dijkstra dijkstra;
-  std::vector<double> replan_ms;
-  for (int r = 0; r < repeats; ++r) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const GlobalPath path = planGlobalPath(layer.combined(grid), start, goal, GlobalPlannerConfig{}, dijkstra);
-    replan_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-  }
+  std::vector<uint8_t> mask(static_cast<size_t>(grid.width()) * grid.height(), 0);
+  for (int y = 0; y < grid.height(); ++y)
+    for (int x = 0; x < grid.width(); ++x) mask[grid.index({x, y})] = layer.marked({x, y}) ? 1 : 0;
+  LayerTimes t;
+  t.grid_ms = medianOf(repeats, [&] { static_cast<void>(layer.combined(grid)); });
+  t.full_grid_ms = medianOf(repeats, [&] { static_cast<void>(grid.withObstacles(mask)); });
+  GlobalPlannerConfig planner;  // as global_planner_node plans
+  planner.dijkstra.goal_heuristic = true;
+  t.new_goal_ms = medianOf(repeats, [&] {
+    Dijkstra fresh(planner.dijkstra);
+    static_cast<void>(planGlobalPath(layer.combined(grid), start, goal, planner, fresh, &grid));
+  });
+  Dijkstra dijkstra(planner.dijkstra);
+  t.replan_ms = medianOf(repeats, [&] {
+    static_cast<void>(planGlobalPath(layer.combined(grid), start, goal, planner, dijkstra, &grid));
+  });
+  t.replan_expanded = dijkstra.lastExpanded();
   std::sort(scan_ms.begin(), scan_ms.end());
-  std::sort(replan_ms.begin(), replan_ms.end());
-  return {scan_ms[scan_ms.size() / 2], replan_ms[replan_ms.size() / 2], layer.marks()};
+  t.scan_ms = scan_ms[scan_ms.size() / 2];
+  t.marks = layer.marks();
+  return t;
 }
 
 }  // namespace
@@ -146,29 +176,39 @@ int main(int argc, char** argv) {
   }
   size_t cells = 0, expanded = 0;
   const CostGrid big(clutteredGrid(1000, 7), CostGridConfig{});
-  const double big_ms = medianMs(big, repeats, &cells, &expanded);
+  const double big_ms = medianMs(big, repeats, false, &cells, &expanded);
   std::printf("1000x1000 cluttered grid: path of %zu cells, %zu cells expanded\n", cells, expanded);
-  double foyer_ms = -1.0;
+  const double big_astar_ms = medianMs(big, repeats, true, &cells, &expanded);
+  std::printf("1000x1000 cluttered grid, A*: path of %zu cells, %zu cells expanded\n", cells, expanded);
+  double foyer_ms = -1.0, foyer_astar_ms = -1.0;
   LayerTimes layer;
   if (!foyer.empty()) {
     try {
       const auto map = dln::scenario::loadMap(foyer);
       OccupancyGrid g{map.width, map.height, map.resolution, map.origin_x, map.origin_y, map.data};
       const CostGrid grid(g, CostGridConfig{});
-      foyer_ms = medianMs(grid, repeats, &cells, &expanded);
+      foyer_ms = medianMs(grid, repeats, false, &cells, &expanded);
       std::printf("foyer %dx%d: path of %zu cells, %zu cells expanded\n", map.width, map.height, cells, expanded);
+      foyer_astar_ms = medianMs(grid, repeats, true, &cells, &expanded);
+      std::printf("foyer, A*: path of %zu cells, %zu cells expanded\n", cells, expanded);
       layer = timeLayer(grid, repeats);
-      std::printf("foyer obstacle layer: %zu marked cells\n", layer.marks);
+      std::printf("foyer obstacle layer: %zu marked cells; a replan settles %zu cells\n", layer.marks,
+                  layer.replan_expanded);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "bench_planner: %s\n", e.what());
       return 1;
     }
   }
   std::printf("dijkstra_1000x1000_ms: %.1f\n", big_ms);
+  std::printf("astar_1000x1000_ms: %.1f\n", big_astar_ms);
   if (foyer_ms >= 0.0) {
     std::printf("dijkstra_foyer_ms: %.1f\n", foyer_ms);
+    std::printf("astar_foyer_ms: %.1f\n", foyer_astar_ms);
     std::printf("layer_scan_foyer_ms: %.2f\n", layer.scan_ms);
+    std::printf("combined_grid_foyer_ms: %.2f\n", layer.grid_ms);
+    std::printf("combined_grid_full_foyer_ms: %.1f\n", layer.full_grid_ms);
     std::printf("replan_foyer_ms: %.1f\n", layer.replan_ms);
+    std::printf("plan_new_goal_foyer_ms: %.1f\n", layer.new_goal_ms);
   }
   return 0;
 }

@@ -70,8 +70,12 @@ class CostGrid {
   bool inGrid(const Cell& c) const { return c.x >= 0 && c.y >= 0 && c.x < width_ && c.y < height_; }
   uint8_t cost(const Cell& c) const { return cost_[index(c)]; }
   bool traversable(const Cell& c) const { return inGrid(c) && cost_[index(c)] < kLethal; }
-  // Distance from the cell's centre to the nearest obstacle cell's centre, m.
-  double obstacleDistance(const Cell& c) const { return distance_[index(c)]; }
+  // Distance from the cell's centre to the nearest obstacle cell's centre, m (rounded to
+  // float). On a grid from withObstacleCells it is exact up to robot_radius +
+  // inflation_band; where the nearest obstacle is farther it may be larger than exact.
+  double obstacleDistance(const Cell& c) const {
+    return static_cast<float>(cell_distance_[index(c)] * resolution_);
+  }
   size_t index(const Cell& c) const { return static_cast<size_t>(c.y) * width_ + c.x; }
 
   bool worldToCell(const Point& p, Cell* c) const;
@@ -82,8 +86,15 @@ class CostGrid {
   uint8_t costAtDistance(double d) const;
 
   // A copy whose obstacles are this grid's plus the cells where `extra` (width*height
-  // values) is non-zero, inflated by the same rule (the obstacle layer's combined grid).
+  // values) is non-zero, inflated by the same rule: a distance transform of the whole grid
+  // (the reference for withObstacleCells).
   CostGrid withObstacles(const std::vector<uint8_t>& extra) const;
+
+  // The same costs as withObstacles with the cells of `cells` (indices) as the extra
+  // obstacles (the obstacle layer's combined grid), built incrementally: a copy of this
+  // grid in which only the cells within robot_radius + inflation_band of each new obstacle
+  // take the smaller distance and its cost. Throws ConfigError for an index outside the grid.
+  CostGrid withObstacleCells(const std::vector<int32_t>& cells) const;
 
   // Sets the cost of every cell (for tests and benchmarks on synthetic grids).
   static CostGrid fromCosts(int width, int height, double resolution, std::vector<uint8_t> costs);
@@ -95,7 +106,7 @@ class CostGrid {
   double resolution_ = 0.05, origin_x_ = 0.0, origin_y_ = 0.0;
   CostGridConfig config_;
   std::vector<uint8_t> cost_;
-  std::vector<float> distance_;
+  std::vector<float> cell_distance_;  // cells: the distance transform's output
 };
 
 }  // namespace dln::planning

@@ -40,9 +40,10 @@ struct GlobalPath {
 };
 
 // Plans from start to goal. Throws StartOutsideMap, GoalOutsideMap, StartInObstacle,
-// GoalUnreachable (also when the goal lies in an obstacle or its inflation).
+// GoalUnreachable (also when the goal lies in an obstacle or its inflation). `lower`: a grid
+// that costs no more than `grid` anywhere, for the search's bound (Dijkstra::plan).
 GlobalPath planGlobalPath(const CostGrid& grid, const Point& start, const Point& goal,
-                          const GlobalPlannerConfig& config, Dijkstra& dijkstra);
+                          const GlobalPlannerConfig& config, Dijkstra& dijkstra, const CostGrid* lower = nullptr);
 
 struct SampledPlanConfig {
   int num_points = 10;        // G has this many waypoints (paper: 10)

@@ -50,7 +50,8 @@ class ObstacleLayer {
   // (the planner's lethal rule); `where` is that point.
   bool blocks(const std::vector<Point>& path, size_t from, Point* where) const;
 
-  // The static grid with the marks as obstacles, inflated by the static grid's rule.
+  // The static grid with the marks as obstacles, inflated by the static grid's rule
+  // (CostGrid::withObstacleCells: only the cells near a mark are recomputed).
   CostGrid combined(const CostGrid& static_grid) const;
 
   void clear();
