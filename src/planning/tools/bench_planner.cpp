@@ -154,6 +154,7 @@ LayerTimes timeLayer(const CostGrid& grid, int repeats) {
     static_cast<void>(planGlobalPath(layer.combined(grid), start, goal, planner, fresh, &grid));
   });
   Dijkstra dijkstra(planner.dijkstra);
+  planGlobalPath(layer.combined(grid), start, goal, planner, dijkstra, &grid);  // the goal's first plan, untimed
   t.replan_ms = medianOf(repeats, [&] {
     static_cast<void>(planGlobalPath(layer.combined(grid), start, goal, planner, dijkstra, &grid));
   });
