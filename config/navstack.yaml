@@ -5,6 +5,7 @@
 mode: baseline                # baseline (the Nav. Stack) | expert (the privileged demonstrator)
 tf_wait: 0.5                  # wall s to wait for map -> odom at a tick's stamp
 costmap_publish_every: 10     # ticks between navstack/costmap messages (0: never)
+publish_stamped: false        # also cmd_vel/stamped (TwistStamped, the tick's stamp), for dagger_mux_node
 map_frame: map
 costmap:
   window_size: 10.0           # m: side of the rolling window

@@ -8,8 +8,11 @@
 // updates the costmap, runs DWA toward G and publishes cmd_vel. While the planner has
 // no path (IDLE/FAILED) it answers each scan with a zero command so lockstep goes on.
 // ~mode is read again at every new goal, so one node serves expert and baseline episodes.
+// With ~publish_stamped each answer also goes to cmd_vel/stamped with the tick's stamp, so
+// that dagger_mux_node can pair it with a learner's answer to the same tick.
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Twist.h>
+#include <geometry_msgs/TwistStamped.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
 #include <nav_msgs/Path.h>
@@ -55,6 +58,7 @@ class NavstackNode {
     params_ = dln::nodes::readNavstackParams(pnh_);
     dwa_ = std::make_unique<ns::DwaPlanner>(params_.dwaFor(params_.mode));
     cmd_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
+    if (params_.publish_stamped) stamped_pub_ = nh.advertise<geometry_msgs::TwistStamped>("cmd_vel/stamped", 10);
     traj_pub_ = nh.advertise<nav_msgs::Path>("navstack/trajectory", 10);
     costmap_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("navstack/costmap", 1);
     map_sub_ = nh.subscribe("map", 1, &NavstackNode::onMap, this);
@@ -145,7 +149,7 @@ class NavstackNode {
     if (!t.plan) {
       if (!plannerIdle()) return;  // G of this stamp is on its way
       t.answered = true;
-      publishStop();
+      publishStop(stamp);
       return;
     }
     if (params_.exact_sync && (expert() ? !t.state : !t.tracked)) return;
@@ -154,7 +158,17 @@ class NavstackNode {
     computeAndPublish(t, stamp);
   }
 
-  void publishStop() { cmd_pub_.publish(geometry_msgs::Twist()); }
+  void publishStop(const ros::Time& stamp) { publishCommand(geometry_msgs::Twist(), stamp); }
+
+  void publishCommand(const geometry_msgs::Twist& twist, const ros::Time& stamp) {
+    cmd_pub_.publish(twist);
+    if (!params_.publish_stamped) return;
+    geometry_msgs::TwistStamped stamped;
+    stamped.header.stamp = stamp;
+    stamped.header.frame_id = "base_link";
+    stamped.twist = twist;
+    stamped_pub_.publish(stamped);
+  }
 
   bool mapToOdom(const ros::Time& stamp, const std::string& odom_frame, ns::Pose2* out) {
     geometry_msgs::TransformStamped t;
@@ -175,13 +189,13 @@ class NavstackNode {
   void computeAndPublish(const Tick& t, const ros::Time& stamp) {
     if (!costmap_) {
       ROS_WARN_THROTTLE(5.0, "navstack: no map yet; stopping");
-      return publishStop();
+      return publishStop(stamp);
     }
     ns::Pose2 map_odom;
     if (!mapToOdom(stamp, t.odom->header.frame_id, &map_odom) ||
         !laserOffset(t.odom->child_frame_id, t.scan->header.frame_id)) {
       ROS_WARN_THROTTLE(2.0, "navstack: no tf for %s at %.3f; stopping", t.odom->header.frame_id.c_str(), stamp.toSec());
-      return publishStop();
+      return publishStop(stamp);
     }
     const auto& op = t.odom->pose.pose;
     const ns::Pose2 robot = compose(map_odom, {op.position.x, op.position.y, yawOf(op.orientation)});
@@ -215,7 +229,7 @@ class NavstackNode {
     geometry_msgs::Twist twist;
     twist.linear.x = cmd.v;
     twist.angular.z = cmd.w;
-    cmd_pub_.publish(twist);
+    publishCommand(twist, stamp);
     if (traj_pub_.getNumSubscribers() > 0) {
       nav_msgs::Path path;
       path.header.stamp = stamp;
@@ -252,7 +266,7 @@ class NavstackNode {
   ns::Pose2 laser_offset_;
   bool have_laser_offset_ = false;
   int ticks_since_costmap_ = 0;
-  ros::Publisher cmd_pub_, traj_pub_, costmap_pub_;
+  ros::Publisher cmd_pub_, stamped_pub_, traj_pub_, costmap_pub_;
   ros::Subscriber map_sub_, goal_sub_, status_sub_, scan_sub_, odom_sub_, plan_sub_, path_sub_, tracked_sub_,
       state_sub_;
 };

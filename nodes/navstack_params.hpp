@@ -19,6 +19,7 @@ struct NavstackParams {
   bool exact_sync = true;          // lockstep: wait for every input of a tick's stamp
   double tf_wait = 0.5;            // wall s to wait for map->odom at a stamp
   int costmap_publish_every = 10;  // ticks between navstack/costmap messages (0: never)
+  bool publish_stamped = false;    // also publish cmd_vel/stamped (the tick's stamp), for dagger_mux_node
   std::string map_frame = "map";
   navstack::CostmapConfig costmap;
   navstack::DwaConfig baseline;
@@ -60,6 +61,7 @@ inline params::ParamTable navstackParamTable(NavstackParams& p) {
   t.add("exact_sync", &p.exact_sync, "wait for every input of a tick's stamp (default: /use_sim_time)");
   t.add("tf_wait", &p.tf_wait, "wall s to wait for map->odom at a stamp", 0.0, inf);
   t.add("costmap_publish_every", &p.costmap_publish_every, "ticks between navstack/costmap messages (0: never)", 0);
+  t.add("publish_stamped", &p.publish_stamped, "also publish each answer on cmd_vel/stamped with the tick's stamp");
   t.add("map_frame", &p.map_frame, "the global frame");
   auto& c = p.costmap;
   t.addDoubleSetter("costmap/window_size", [&c](double v) { c.window_width = c.window_height = v; }, c.window_width,

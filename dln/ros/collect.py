@@ -12,8 +12,13 @@ E1-E3 (82) and the first 518 scenarios of E4 -> expert (600); the other 846 of E
 baseline. A baseline episode that fails is run again by the expert (attempt 2), so
 the set of successful episodes covers every scenario it can.
 
+Closed-loop imitation (--method dagger, docs/learning.md#closed-loop-imitation-dagger): a
+learned policy (--policy, from --models) drives every scenario while the privileged expert
+answers each tick beside it and takes over at times (dagger_mux_node, --beta); every
+episode's bag, reached or not, holds both answers on dagger/label.
+
 Resumable: index.csv gets one row per finished attempt; a scenario with a successful
-attempt, or with an expert attempt, is skipped on the next run. Bags are written to a
+attempt, or with an expert or dagger attempt, is skipped on the next run. Bags are written to a
 temporary name and renamed, so an interrupted run leaves no half bags.
 """
 import argparse
@@ -33,16 +38,15 @@ FIELDS = ["name", "suite", "seed", "method", "attempt", "outcome", "duration_s",
           "wall_s", "error"]
 
 
-def make_tasks(out_dir, suites, limit, force_method=None):
+def make_tasks(out_dir, suites, limit, force_method=None, offset=0):
     from dln.worlds import generator
     scen_dir = os.path.join(out_dir, "scenarios")
     os.makedirs(scen_dir, exist_ok=True)
     tasks = []
     for suite in suites:
-        seeds = generator.suite_seeds(suite, "train")
-        if limit:
-            seeds = seeds[:limit]
-        for i, seed in enumerate(seeds):
+        seeds = list(enumerate(generator.suite_seeds(suite, "train")))
+        seeds = seeds[offset:offset + limit] if limit else seeds[offset:]
+        for i, seed in seeds:
             name = generator.scenario_name(suite, "train", i)
             path = os.path.join(scen_dir, name + ".yaml")
             if not os.path.exists(path):  # generating is deterministic; files are a cache
@@ -80,7 +84,7 @@ def summary_lines(rows):
 def done_names(rows):
     done = set()
     for r in rows:
-        if r["outcome"] == "reached" or (r["method"] == "expert" and r["outcome"] in ("tipped", "timeout")):
+        if r["outcome"] == "reached" or (r["method"] != "baseline" and r["outcome"] in ("tipped", "timeout", "aborted")):
             done.add(r["name"])
     return done
 
@@ -91,16 +95,37 @@ def main():
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--suites", default=",".join(SUITES))
     p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
-    p.add_argument("--method", default="split", choices=["split", "expert", "baseline"],
-                   help="split: the paper's mix (default); expert / baseline: one controller for every scenario")
+    p.add_argument("--offset", type=int, default=0, help="skip the first N scenarios of each suite")
+    p.add_argument("--method", default="split", choices=["split", "expert", "baseline", "dagger"],
+                   help="split: the paper's mix (default); expert / baseline: one controller for every scenario; "
+                        "dagger: --policy drives, the expert labels every tick and takes over at times")
+    p.add_argument("--policy", default="proposed", choices=["proposed", "gc", "tc"], help="dagger: the learner")
+    p.add_argument("--models", default=None, help="dagger: folder holding proposed/, gc/, tc/ (default models/)")
+    p.add_argument("--beta", type=float, default=None, help="dagger: mean fraction of time the expert drives by "
+                   "mixing (dagger_mux_node's ~beta)")
+    p.add_argument("--dagger-param", action="append", default=[], metavar="NAME=VALUE",
+                   help="dagger: a dagger_mux_node parameter, e.g. seed=3 or segment=10 (repeatable)")
     p.add_argument("--episode-timeout", type=float, default=120.0, help="wall seconds before a worker counts as hung")
     p.add_argument("--navstack-param", action="append", default=[], metavar="NAME=VALUE",
                    help="a private parameter of navstack_node, e.g. expert/social_weight=9 (repeatable)")
     args = p.parse_args()
-    for item in args.navstack_param:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip() or not value.strip():
-            p.error(f"--navstack-param {item!r}: expected NAME=VALUE")
+    for flag, items in (("--navstack-param", args.navstack_param), ("--dagger-param", args.dagger_param)):
+        for item in items:
+            name, sep, value = item.partition("=")
+            if not sep or not name.strip() or not value.strip():
+                p.error(f"{flag} {item!r}: expected NAME=VALUE")
+    if args.method != "dagger" and (args.models or args.beta is not None or args.dagger_param):
+        p.error("--models, --beta and --dagger-param go with --method dagger")
+    worker_args = [a for item in args.navstack_param for a in ("--navstack-param", item)]
+    method_name = args.method
+    if args.method == "dagger":
+        model_dir = os.path.join(os.path.abspath(args.models or os.path.join(REPO, "models")), args.policy)
+        if not os.path.exists(os.path.join(model_dir, "card.json")):
+            p.error(f"--models: {model_dir}: no card.json (a policy folder of scripts/train's export)")
+        method_name = f"dagger-{args.policy}"
+        dagger_params = list(args.dagger_param) + ([f"beta={args.beta}"] if args.beta is not None else [])
+        worker_args += ["--controller", "dagger", "--dagger-policy", args.policy, "--model-dir", model_dir,
+                        *[a for item in dagger_params for a in ("--dagger-param", item)]]
     from tqdm import tqdm
 
     out = os.path.abspath(args.out)
@@ -109,7 +134,7 @@ def main():
     index_path = os.path.join(out, "index.csv")
     rows = read_index(index_path)
     tasks = make_tasks(out, [s.strip() for s in args.suites.split(",") if s.strip()], args.limit,
-                       None if args.method == "split" else args.method)
+                       None if args.method == "split" else method_name, args.offset)
     done = done_names(rows)
     attempts = {}
     for r in rows:
@@ -194,8 +219,7 @@ def main():
         # The worker gives up on an episode after episode_timeout itself; silence past that
         # plus a grace period means it is hung.
         run_tasks([with_bag(t) for t in queue],
-                  lambda slot, first: WorkerProc(slot, out, first["scenario"], args.episode_timeout,
-                                                 [a for item in args.navstack_param for a in ("--navstack-param", item)]),
+                  lambda slot, first: WorkerProc(slot, out, first["scenario"], args.episode_timeout, worker_args),
                   args.workers, args.episode_timeout + min(30.0, args.episode_timeout), handle,
                   should_stop=lambda: stop["now"])
         bar.close()
@@ -204,9 +228,11 @@ def main():
     rows = read_index(index_path)
     reached = [r for r in rows if r["outcome"] == "reached"]
     size = sum(int(r["bag_bytes"] or 0) for r in rows if r["bag_bytes"])
-    by_method = {m: sum(1 for r in reached if r["method"] == m) for m in ("expert", "baseline")}
+    by_method = {}
+    for r in reached:
+        by_method[r["method"]] = by_method.get(r["method"], 0) + 1
     print(f"collect: {len(reached)} successful episodes of {len(tasks)} scenarios "
-          f"(expert {by_method['expert']}, baseline {by_method['baseline']}); "
+          f"({', '.join(f'{m} {n}' for m, n in sorted(by_method.items())) or 'none'}); "
           f"this run: {time.time() - wall0:.0f} s wall; bags {size / 1e9:.2f} GB in {bag_dir}")
     for line in summary_lines(rows):
         print("collect: " + line)

@@ -36,7 +36,7 @@ class EpisodeRunner:
     Used by Worker (its own master and nodes) and by the rostest scenario checks (nodes from
     the .test file)."""
 
-    def __init__(self, controller, alive=None, recorder=RECORDER):
+    def __init__(self, controller, alive=None, recorder=RECORDER, goal_subscribers=2):
         import rospy
         from geometry_msgs.msg import PoseStamped
         from deep_local_nav.msg import EpisodeEvent, PlannerStatus
@@ -62,7 +62,7 @@ class EpisodeRunner:
             raise StackError(f"no episode recorder: {recorder}/record_episode did not appear within 30 s "
                              "(start episode_recorder_node as 'recorder')") from None
         self.record = rospy.ServiceProxy(recorder + "/record_episode", RecordEpisode, persistent=True)
-        self._wait(lambda: self.goal_pub.get_num_connections() >= 2, 60.0,
+        self._wait(lambda: self.goal_pub.get_num_connections() >= goal_subscribers, 60.0,
                    f"the planner and {controller} to subscribe the goal")
         time.sleep(1.5)  # their other subscriptions connect asynchronously; a missed tick costs a deadline
 
@@ -157,13 +157,17 @@ class EpisodeRunner:
 class Worker:
     def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
                  lockstep=True, controller_cpus=None, navstack_params=None, policy_form="auto", planner_params=None,
-                 map_dirs=()):
+                 map_dirs=(), dagger_policy="proposed", dagger_params=None):
         """first_map: the map the map server serves, a map YAML or a scenario's `map` value
         looked up as the sim does (dln/worlds/map_search.py: beside first_scenario, then
         map_dirs, $DLN_MAP_DIR, worlds/maps); None: first_scenario's own map. Every task's
         scenario must name the same map file.
-        controller: navstack (serves the tasks' expert / baseline methods) or a deep
-        policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD).
+        controller: navstack (serves the tasks' expert / baseline methods), a deep
+        policy (proposed, gc, tc) run by deep_nav_node from model_dir (default models/METHOD),
+        or dagger: the deep policy `dagger_policy` drives with the privileged expert answering
+        every tick beside it and dagger_mux_node choosing whose answer is executed
+        (dagger_params: its private parameters, e.g. {"beta": "0.5"}); the bag then holds
+        dagger/label.
         controller_cpus: pin the controller node to these CPUs (roslaunchless.controller_cpus).
         navstack_params: more private parameters of navstack_node ({"expert/social_weight": "9"}).
         policy_form: deep_nav_node's ~policy_form (auto, stock or accelerated).
@@ -187,20 +191,34 @@ class Worker:
             "on_episode_end": "pause",
             "min_state_subscribers": 1, "lockstep_timeout": lockstep_timeout, "lockstep": "true" if lockstep else "false"})
         self.stack.node("global_planner", "global_planner_node", dict(planner_params or {}))
+        goal_subscribers = 2   # planner, controller
         if controller == "navstack":
             self.stack.node("navstack", "navstack_node", {"mode": "expert", **(navstack_params or {})},
                             cpus=controller_cpus)
         elif controller in DEEP_METHODS:
-            params = {"method": controller, "lockstep": "true" if lockstep else "false"}
-            if model_dir:
-                params["model_dir"] = model_dir
-            if policy_form != "auto":
-                params["policy_form"] = policy_form
-            self.stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params, cpus=controller_cpus)
+            self._deep_node(controller, model_dir, lockstep, policy_form, controller_cpus)
+        elif controller == "dagger":
+            if dagger_policy not in DEEP_METHODS:
+                raise StackError(f"unknown dagger policy {dagger_policy!r} ({', '.join(DEEP_METHODS)})")
+            stamped = {"publish_stamped": "true"}
+            self._deep_node(dagger_policy, model_dir, lockstep, policy_form, controller_cpus, stamped,
+                            {"cmd_vel": "learner/cmd_vel", "cmd_vel/stamped": "learner/cmd_vel/stamped"})
+            self.stack.node("navstack", "navstack_node", {"mode": "expert", **stamped, **(navstack_params or {})},
+                            remaps={"cmd_vel": "expert/cmd_vel", "cmd_vel/stamped": "expert/cmd_vel/stamped"})
+            self.stack.node("dagger_mux", os.path.join(REPO, "nodes", "dagger_mux_node"), dict(dagger_params or {}))
+            goal_subscribers = 4   # planner, learner, expert, mux
         else:
             raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
         self.stack.node(RECORDER.lstrip("/"), "episode_recorder_node")
-        self.runner = EpisodeRunner(controller, alive=self.stack.check_alive)
+        self.runner = EpisodeRunner(controller, alive=self.stack.check_alive, goal_subscribers=goal_subscribers)
+
+    def _deep_node(self, method, model_dir, lockstep, policy_form, cpus, extra=None, remaps=None):
+        params = {"method": method, "lockstep": "true" if lockstep else "false", **(extra or {})}
+        if model_dir:
+            params["model_dir"] = model_dir
+        if policy_form != "auto":
+            params["policy_form"] = policy_form
+        self.stack.node("deep_nav", os.path.join(REPO, "nodes", "deep_nav_node"), params, remaps=remaps, cpus=cpus)
 
     def pids(self):
         return [p.pid for _, p, _ in self.stack.procs]
@@ -243,7 +261,10 @@ def main():
                         "own (repeatable, ':'-separated allowed), before $DLN_MAP_DIR and worlds/maps")
     parser.add_argument("--episode-timeout", type=float, default=120.0)
     parser.add_argument("--lockstep-timeout", type=float, default=2.0)
-    parser.add_argument("--controller", default="navstack", help="navstack, proposed, gc or tc")
+    parser.add_argument("--controller", default="navstack", help="navstack, proposed, gc, tc or dagger")
+    parser.add_argument("--dagger-policy", default="proposed", help="with --controller dagger: the learner")
+    parser.add_argument("--dagger-param", action="append", default=[], metavar="NAME=VALUE",
+                        help="with --controller dagger: a dagger_mux_node parameter (beta, segment, ...)")
     parser.add_argument("--model-dir", default=None)
     parser.add_argument("--navstack-param", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"))
@@ -251,12 +272,14 @@ def main():
     args = parser.parse_args()
     navstack_params = dict(item.split("=", 1) for item in args.navstack_param)
     planner_params = dict(item.split("=", 1) for item in args.planner_param)
+    dagger_params = dict(item.split("=", 1) for item in args.dagger_param)
     out = sys.stdout
     sys.stdout = sys.stderr  # keep the protocol channel clean of stray prints
     try:
         worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout, args.controller,
                         args.model_dir, navstack_params=navstack_params, policy_form=args.policy_form,
-                        planner_params=planner_params, map_dirs=args.map_dir)
+                        planner_params=planner_params, map_dirs=args.map_dir, dagger_policy=args.dagger_policy,
+                        dagger_params=dagger_params)
     except Exception as err:  # noqa: BLE001 - reported to the parent as one line
         out.write(json.dumps({"ready": False, "error": str(err)}) + "\n")
         out.flush()

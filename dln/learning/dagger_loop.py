@@ -1,0 +1,321 @@
+"""scripts/dagger: closed-loop imitation (DAgger, Ross et al. 2011) with the privileged expert.
+
+Iteration 0 is plain cloning: the expert's demonstrations (scripts/collect, or --base-dataset),
+the dataset, the three stages and TC trained from scratch. Iteration i >= 1:
+  1. collect  each learner (proposed, GC, TC) drives its own share of fresh E4 training
+              scenarios, the expert answering every tick beside it and taking over for
+              segments (beta_i of the time by mixing, and whenever the learner stalls):
+              scripts/collect --method dagger
+  2. dataset  the new bags -> OUT/iter_i/dataset.h5 (every episode, reached or not)
+  3. train    every stage on all datasets so far (aggregation), initialised from iteration
+              i-1's weights (fine-tuning): scripts/train --dataset d0,..,di --init
+  4. validate the new policies on the validation scenarios (scripts/evaluate --split val);
+              never on the test suites
+  5. row      one row of OUT/dagger.csv and OUT/dagger.md: samples, wall time per phase,
+              validation RG / C / PS of proposed, GC and TC
+
+Resumable after a kill at any point: each phase's tool is resumable itself, and
+OUT/state.json records the phases that finished (with their wall time), so a rerun goes on
+with the first unfinished one. --ship copies the policies of the iteration that validation
+chose (best proposed RG, then fewer C, then fewer PS) into models/.
+"""
+import argparse
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+from dln import REPO
+
+LEARNERS = ("proposed", "gc", "tc")
+PHASES = ("collect", "dataset", "train", "validate")
+VAL_SUITES = "E1,E2,E3,E4,V7"
+ROW_FIELDS = ["iteration", "beta", "episodes", "new_samples", "total_samples", "expert_fraction", "collect_min",
+              "dataset_min", "train_min", "validate_min"] + [
+    f"{m}_{k}" for m in LEARNERS for k in ("rg_pct", "c", "ps")]
+
+
+class DaggerError(Exception):
+    pass
+
+
+def log(msg):
+    print(f"dagger: {msg}", flush=True)
+
+
+class Loop:
+    def __init__(self, args):
+        self.args = args
+        self.out = os.path.abspath(args.out)
+        os.makedirs(self.out, exist_ok=True)
+        self.state_path = os.path.join(self.out, "state.json")
+        self.state = self._load_state()
+
+    # -- state --------------------------------------------------------------------------
+    def _load_state(self):
+        if not os.path.exists(self.state_path):
+            return {"settings": self._settings(), "done": {}}
+        try:
+            with open(self.state_path) as f:
+                state = json.load(f)
+        except (OSError, ValueError) as e:
+            raise DaggerError(f"{self.state_path}: unreadable ({e}); move it away to start again")
+        old, new = state.get("settings", {}), self._settings()
+        changed = sorted(k for k in new if old.get(k) != new[k])
+        if changed:
+            raise DaggerError(f"{self.state_path}: settings differ from the run in progress: {', '.join(changed)} "
+                              f"(was {', '.join(f'{k}={old.get(k)!r}' for k in changed)}); use another --out")
+        return state
+
+    def _settings(self):
+        a = self.args
+        return {"per_iteration": a.per_iteration, "beta": a.beta, "beta_decay": a.beta_decay,
+                "base_dataset": os.path.abspath(a.base_dataset) if a.base_dataset else "",
+                "epochs": a.epochs, "finetune_epochs": a.finetune_epochs, "samples_per_epoch": a.samples_per_epoch,
+                "learners": a.learners, "val_suites": a.val_suites}
+
+    def _save_state(self):
+        tmp = self.state_path + ".partial"
+        with open(tmp, "w") as f:
+            json.dump(self.state, f, indent=1, sort_keys=True)
+        os.replace(tmp, self.state_path)
+
+    def done(self, i, phase):
+        return f"{i}:{phase}" in self.state["done"]
+
+    def mark(self, i, phase, seconds, **extra):
+        self.state["done"][f"{i}:{phase}"] = {"seconds": round(seconds, 1), **extra}
+        self._save_state()
+
+    # -- paths --------------------------------------------------------------------------
+    def it_dir(self, i):
+        return os.path.join(self.out, f"iter_{i}")
+
+    def dataset(self, i):
+        if i == 0 and self.args.base_dataset:
+            return os.path.abspath(self.args.base_dataset)
+        return os.path.join(self.it_dir(i), "dataset.h5")
+
+    def models(self, i):
+        return os.path.join(self.it_dir(i), "models")
+
+    def beta(self, i):
+        return 1.0 if i == 0 else self.args.beta * self.args.beta_decay ** (i - 1)
+
+    # -- phases -------------------------------------------------------------------------
+    def run_tool(self, argv, what):
+        log(f"{what}: {' '.join(os.path.relpath(a, REPO) if a.startswith(REPO) else a for a in argv)}")
+        rc = subprocess.call(argv, cwd=REPO)
+        if rc != 0:
+            raise DaggerError(f"{what} failed (exit status {rc}); rerun scripts/dagger to resume")
+
+    def collect(self, i):
+        demos = os.path.join(self.it_dir(i), "demos")
+        tool = os.path.join(REPO, "scripts", "collect")
+        if i == 0:
+            self.run_tool([tool, "--out", demos, "--workers", str(self.args.workers)], "iteration 0: collect")
+            return
+        learners = self.args.learners.split(",")
+        share = self.args.per_iteration // len(learners)
+        for k, learner in enumerate(learners):
+            # fresh E4 training scenarios for every iteration and learner (E4 has 1,364)
+            offset = ((i - 1) * self.args.per_iteration + k * share) % 1364
+            self.run_tool([tool, "--method", "dagger", "--policy", learner, "--models", self.models(i - 1),
+                           "--beta", f"{self.beta(i):.4f}", "--dagger-param", f"seed={i}", "--suites", "E4",
+                           "--offset", str(offset), "--limit", str(share), "--workers", str(self.args.workers),
+                           "--out", demos], f"iteration {i}: collect ({learner} drives)")
+
+    def build(self, i):
+        demos = os.path.join(self.it_dir(i), "demos")
+        argv = [os.path.join(REPO, "scripts", "build_dataset"), "--bags", os.path.join(demos, "bags"),
+                "--out", self.dataset(i), "--index", os.path.join(self.it_dir(i), "dataset_index.csv")]
+        if i == 0:
+            argv += ["--outcomes", "reached"]   # plain cloning: the successful demonstrations only
+        self.run_tool(argv, f"iteration {i}: dataset")
+
+    def train(self, i):
+        datasets = ",".join(self.dataset(k) for k in range(i + 1))
+        for k in range(i + 1):
+            if not os.path.exists(self.dataset(k)):
+                raise DaggerError(f"{self.dataset(k)}: missing dataset of iteration {k}")
+        argv = [os.path.join(REPO, "scripts", "train"), "--dataset", datasets, "--out",
+                os.path.join(self.it_dir(i), "train"), "--export", self.models(i)]
+        if i == 0:
+            argv += ["--epochs", self.args.epochs]
+        else:
+            argv += ["--epochs", self.args.finetune_epochs, "--init", os.path.join(self.it_dir(i - 1), "train")]
+        if self.args.samples_per_epoch:
+            argv += ["--samples-per-epoch", self.args.samples_per_epoch]
+        self.run_tool(argv, f"iteration {i}: train")
+
+    def validate(self, i):
+        # the validation scenarios are generated once (V7's take seconds each) and copied into
+        # each iteration's evaluation folder, where scripts/evaluate looks for them first
+        cache = os.path.join(self.out, "val_scenarios")
+        if not os.path.isdir(cache):
+            from dln.worlds import generator
+            os.makedirs(cache + ".partial", exist_ok=True)
+            for suite in self.args.val_suites.split(","):
+                for k, seed in enumerate(generator.suite_seeds(suite, "val")):
+                    name = generator.scenario_name(suite, "val", k)
+                    generator.write_scenario(generator.generate(suite, seed, name=name),
+                                             os.path.join(cache + ".partial", name + ".yaml"))
+            os.replace(cache + ".partial", cache)
+        scen = os.path.join(self.it_dir(i), "val", "scenarios")
+        os.makedirs(scen, exist_ok=True)
+        for f in os.listdir(cache):
+            if not os.path.exists(os.path.join(scen, f)):
+                shutil.copy(os.path.join(cache, f), os.path.join(scen, f))
+        self.run_tool([os.path.join(REPO, "scripts", "evaluate"), "--split", "val", "--suites", self.args.val_suites,
+                       "--methods", ",".join(LEARNERS), "--models", self.models(i), "--workers",
+                       str(self.args.workers), "--out", os.path.join(self.it_dir(i), "val")],
+                      f"iteration {i}: validate")
+
+    # -- the table ----------------------------------------------------------------------
+    def val_scores(self, i):
+        """{method: (rg %, C, PS)} pooled over the validation suites, from evaluate's episodes.csv."""
+        path = os.path.join(self.it_dir(i), "val", "episodes.csv")
+        scores = {}
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        for m in LEARNERS:
+            rs = [r for r in rows if r["method"] == m and r.get("outcome")]
+            if rs:
+                rg = 100.0 * sum(r["reached"] == "True" for r in rs) / len(rs)
+                scores[m] = (round(rg, 1), sum(int(r["c_events"] or 0) for r in rs),
+                             sum(int(r["ps_events"] or 0) for r in rs))
+        return scores
+
+    def row(self, i):
+        import h5py
+        d = self.state["done"]
+        with h5py.File(self.dataset(i), "r") as h5:
+            new = int(h5.attrs["num_samples"])
+            episodes = int(h5.attrs["num_episodes"])
+            frac = h5["episodes/expert_fraction"][:] if "episodes/expert_fraction" in h5 else None
+        total = 0
+        for k in range(i + 1):
+            with h5py.File(self.dataset(k), "r") as h5:
+                total += int(h5.attrs["num_samples"])
+        r = {"iteration": i, "beta": round(self.beta(i), 4), "episodes": episodes, "new_samples": new,
+             "total_samples": total,
+             "expert_fraction": "" if frac is None or not len(frac) else round(float(frac.mean()), 3)}
+        for phase in PHASES:
+            r[f"{phase}_min"] = round(d.get(f"{i}:{phase}", {}).get("seconds", 0.0) / 60.0, 1)
+        for m, (rg, c, ps) in self.val_scores(i).items():
+            r.update({f"{m}_rg_pct": rg, f"{m}_c": c, f"{m}_ps": ps})
+        return r
+
+    def write_table(self):
+        rows = [self.row(i) for i in range(self.args.iterations + 1) if self.done(i, "validate")]
+        with open(os.path.join(self.out, "dagger.csv.partial"), "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=ROW_FIELDS)
+            w.writeheader()
+            w.writerows(rows)
+        os.replace(os.path.join(self.out, "dagger.csv.partial"), os.path.join(self.out, "dagger.csv"))
+        lines = ["| iteration | beta | episodes | new samples | total samples | expert drove | wall (min): collect / "
+                 "dataset / train / validate | proposed RG / C / PS | GC RG / C / PS | TC RG / C / PS |",
+                 "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            cells = [str(r["iteration"]), f"{r['beta']:g}", str(r["episodes"]), f"{r['new_samples']:,}",
+                     f"{r['total_samples']:,}", "" if r["expert_fraction"] == "" else f"{100 * r['expert_fraction']:.0f} %",
+                     " / ".join(f"{r[p + '_min']:.1f}" for p in PHASES)]
+            cells += [" / ".join(str(r.get(f"{m}_{k}", "")) for k in ("rg_pct", "c", "ps")) for m in LEARNERS]
+            lines.append("| " + " | ".join(cells) + " |")
+        with open(os.path.join(self.out, "dagger.md"), "w") as f:
+            f.write(f"Validation suites: {self.args.val_suites} (split val); RG in %, C and PS event counts.\n\n")
+            f.write("\n".join(lines) + "\n")
+        return rows
+
+    # -- the loop -----------------------------------------------------------------------
+    def run(self):
+        for i in range(self.args.iterations + 1):
+            for phase in PHASES:
+                if self.done(i, phase):
+                    continue
+                if phase == "collect" and i == 0 and self.args.base_dataset:
+                    self.mark(i, phase, 0.0, skipped="base dataset given")
+                    continue
+                if phase == "dataset" and i == 0 and self.args.base_dataset:
+                    if not os.path.exists(self.dataset(0)):
+                        raise DaggerError(f"--base-dataset {self.dataset(0)}: no such file")
+                    self.mark(i, phase, 0.0, skipped="base dataset given")
+                    continue
+                t0 = time.time()
+                getattr(self, {"dataset": "build"}.get(phase, phase))(i)
+                self.mark(i, phase, time.time() - t0)
+            rows = self.write_table()
+            r = rows[-1]
+            log(f"iteration {i} done: " + ", ".join(f"{m} RG {r.get(m + '_rg_pct', '?')} %" for m in LEARNERS) +
+                f"; table {os.path.join(self.out, 'dagger.md')}")
+        return 0
+
+    def best(self):
+        rows = [self.row(i) for i in range(self.args.iterations + 1) if self.done(i, "validate")]
+        if not rows:
+            raise DaggerError(f"{self.out}: no validated iteration yet")
+        return max(rows, key=lambda r: (r.get("proposed_rg_pct", -1), -r.get("proposed_c", 0),
+                                        -r.get("proposed_ps", 0)))["iteration"]
+
+    def ship(self, dest):
+        i = self.best()
+        for m in LEARNERS:
+            src = os.path.join(self.models(i), m)
+            if not os.path.exists(os.path.join(src, "card.json")):
+                raise DaggerError(f"{src}: no exported policy")
+        for m in LEARNERS:
+            target = os.path.join(dest, m)
+            tmp = target + ".partial"
+            shutil.rmtree(tmp, ignore_errors=True)
+            shutil.copytree(os.path.join(self.models(i), m), tmp)
+            shutil.rmtree(target, ignore_errors=True)
+            os.replace(tmp, target)
+        log(f"shipped iteration {i} (chosen on the validation scenarios) to {dest}")
+        return 0
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(prog="scripts/dagger", description=__doc__.splitlines()[0])
+    p.add_argument("--out", default=os.path.join(REPO, "data", "dagger"))
+    p.add_argument("--iterations", type=int, default=3, help="DAgger iterations after plain cloning (default 3)")
+    p.add_argument("--per-iteration", type=int, default=300, help="new episodes per iteration, shared by the learners")
+    p.add_argument("--beta", type=float, default=0.5, help="beta_1: mean fraction the expert drives by mixing")
+    p.add_argument("--beta-decay", type=float, default=0.5, help="beta_i = beta_1 * decay^(i-1)")
+    p.add_argument("--base-dataset", default=None, help="iteration 0's dataset instead of collecting and building it")
+    p.add_argument("--epochs", default="gc=8,lp=6,vc=15,tc=8", help="iteration 0 (scripts/train --epochs)")
+    p.add_argument("--finetune-epochs", default="gc=3,lp=3,vc=5,tc=3", help="iterations >= 1, from the previous weights")
+    p.add_argument("--samples-per-epoch", default="", help="scripts/train --samples-per-epoch")
+    p.add_argument("--learners", default=",".join(LEARNERS), help="who drives the DAgger episodes")
+    p.add_argument("--val-suites", default=VAL_SUITES)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--ship", nargs="?", const=os.path.join(REPO, "models"), default=None, metavar="DIR",
+                   help="copy the policies of the iteration validation chose into DIR (default models/) and stop")
+    args = p.parse_args(argv)
+    if args.iterations < 0 or args.per_iteration < 1:
+        p.error("--iterations must be >= 0 and --per-iteration >= 1")
+    if not (0.0 <= args.beta <= 1.0) or not (0.0 <= args.beta_decay <= 1.0):
+        p.error("--beta and --beta-decay must be in [0, 1]")
+    bad = [m for m in args.learners.split(",") if m not in LEARNERS]
+    if bad:
+        p.error(f"--learners: unknown {', '.join(bad)} (of {', '.join(LEARNERS)})")
+    return args
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    try:
+        loop = Loop(args)
+        return loop.ship(os.path.abspath(args.ship)) if args.ship else loop.run()
+    except DaggerError as e:
+        print(f"dagger: error: {e}", file=sys.stderr, flush=True)
+        return 1
+    except KeyboardInterrupt:
+        print("dagger: interrupted; rerun to resume", file=sys.stderr, flush=True)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

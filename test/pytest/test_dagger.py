@@ -1,0 +1,168 @@
+"""Closed-loop imitation: who drives (dln/learning/dagger.py), the loop's state and table
+(dln/learning/dagger_loop.py), and a real DAgger episode (scripts/collect --method dagger:
+the shipped proposed policy drives, navstack_node's expert answers beside it,
+dagger_mux_node executes one of them) whose bag is checked tick by tick."""
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dln.learning import dagger as G
+from dln.learning import dagger_loop as L
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BIN = os.path.join(REPO, "build", "bin")
+
+MOVING, STOPPED = (0.4, 0.0), (0.0, 0.0)
+
+
+def drive(takeover, ticks, learner=MOVING, expert=MOVING, t0=0.0):
+    return [takeover.decide(t0 + 0.1 * k, learner(k) if callable(learner) else learner, expert)
+            for k in range(ticks)]
+
+
+def test_beta_one_is_the_expert_and_beta_zero_the_learner_while_it_moves():
+    assert {d for d, _ in drive(G.Takeover(G.TakeoverConfig(beta=1.0)), 500)} == {G.EXPERT}
+    assert {d for d, _ in drive(G.Takeover(G.TakeoverConfig(beta=0.0)), 500)} == {G.LEARNER}
+
+
+def test_a_stalled_learner_hands_over_for_one_segment():
+    t = G.Takeover(G.TakeoverConfig(beta=0.0, stall_time=2.0, segment=10.0))
+    out = drive(t, 400, learner=STOPPED)
+    drivers = [d for d, _ in out]
+    # slow from tick 0: at 2.0 s (tick 20) the expert takes over for 10 s (ticks 20..119)
+    assert drivers[:20] == [G.LEARNER] * 20
+    assert drivers[20:120] == [G.EXPERT] * 100 and out[20][1] == "stalled"
+    # then the learner again, still stopped: 2 s later the next takeover
+    assert drivers[120:140] == [G.LEARNER] * 20 and drivers[140] == G.EXPERT
+
+
+def test_no_stall_when_the_expert_would_wait_too():
+    t = G.Takeover(G.TakeoverConfig(beta=0.0))
+    assert {d for d, _ in drive(t, 300, learner=STOPPED, expert=STOPPED)} == {G.LEARNER}
+
+
+def test_mixing_gives_beta_on_average_in_whole_segments():
+    t = G.Takeover(G.TakeoverConfig(beta=0.3, segment=10.0))
+    t.reset((3.0, 4.0))
+    drivers = np.array([d for d, _ in drive(t, 60000)])
+    assert abs(drivers.mean() - 0.3) < 0.05
+    assert t.expert_fraction() == pytest.approx(drivers.mean())
+    # every expert stretch is a whole segment (100 ticks), except one cut by the run's end
+    edges = np.flatnonzero(np.diff(np.r_[0, drivers, 0]))
+    lengths = edges[1::2] - edges[::2]
+    assert (lengths[:-1] % 100 == 0).all() and len(lengths) > 20
+
+
+def test_draws_repeat_per_goal_and_seed():
+    def run(seed, goal):
+        t = G.Takeover(G.TakeoverConfig(beta=0.5, seed=seed))
+        t.reset(goal)
+        return [d for d, _ in drive(t, 2000)]
+    assert run(1, (2.0, 3.0)) == run(1, (2.0, 3.0))
+    assert run(1, (2.0, 3.0)) != run(2, (2.0, 3.0))
+    assert run(1, (2.0, 3.0)) != run(1, (2.0, 3.5))
+
+
+@pytest.mark.parametrize("field, value", [("beta", 1.5), ("beta", float("nan")), ("segment", 0.0),
+                                          ("stall_time", -1.0)])
+def test_bad_config_is_one_line(field, value):
+    with pytest.raises(G.DaggerConfigError, match=field):
+        G.TakeoverConfig(**{field: value})
+
+
+# -- the loop's bookkeeping ----------------------------------------------------------------
+
+def fake_iteration(loop, i, rg, c, ps, samples):
+    import h5py
+    d = loop.it_dir(i)
+    os.makedirs(os.path.join(d, "val"), exist_ok=True)
+    with h5py.File(loop.dataset(i), "w") as h5:
+        h5.attrs["num_samples"] = samples
+        h5.attrs["num_episodes"] = 10
+        h5.create_dataset("episodes/expert_fraction", data=np.full(10, 0.25))
+    with open(os.path.join(d, "val", "episodes.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["method", "suite", "outcome", "reached", "c_events", "ps_events"])
+        w.writeheader()
+        for m in L.LEARNERS:
+            for k in range(10):
+                w.writerow({"method": m, "suite": "E4", "outcome": "reached" if k < rg[m] else "timeout",
+                            "reached": str(k < rg[m]), "c_events": c if k == 0 else 0, "ps_events": ps})
+    for phase in L.PHASES:
+        loop.mark(i, phase, 60.0 * (i + 1))
+
+
+def test_table_rows_and_the_validation_choice(tmp_path):
+    loop = L.Loop(L.parse_args(["--out", str(tmp_path), "--iterations", "2"]))
+    fake_iteration(loop, 0, {"proposed": 6, "gc": 4, "tc": 5}, 3, 1, 1000)
+    fake_iteration(loop, 1, {"proposed": 8, "gc": 5, "tc": 6}, 2, 1, 300)
+    fake_iteration(loop, 2, {"proposed": 8, "gc": 6, "tc": 6}, 1, 2, 280)
+    rows = loop.write_table()
+    assert [r["iteration"] for r in rows] == [0, 1, 2]
+    assert rows[1]["beta"] == 0.5 and rows[2]["beta"] == 0.25 and rows[0]["beta"] == 1.0
+    assert rows[2]["total_samples"] == 1580 and rows[2]["new_samples"] == 280
+    assert rows[1]["proposed_rg_pct"] == 80.0 and rows[1]["gc_rg_pct"] == 50.0
+    assert rows[1]["collect_min"] == 2.0
+    table = open(tmp_path / "dagger.md").read()
+    assert "| 1 | 0.5 | 10 | 300 | 1,300 | 25 % |" in table
+    # iterations 1 and 2 tie on RG; 2 has fewer collisions (C = 1 against 2)
+    assert loop.best() == 2
+    with open(tmp_path / "dagger.csv", newline="") as f:
+        assert len(list(csv.DictReader(f))) == 3
+
+
+def test_a_run_with_other_settings_is_refused(tmp_path):
+    L.Loop(L.parse_args(["--out", str(tmp_path)]))._save_state()
+    with pytest.raises(L.DaggerError, match="settings differ.*beta"):
+        L.Loop(L.parse_args(["--out", str(tmp_path), "--beta", "0.3"]))
+
+
+def test_resume_skips_finished_phases(tmp_path, monkeypatch):
+    loop = L.Loop(L.parse_args(["--out", str(tmp_path), "--iterations", "0"]))
+    loop.mark(0, "collect", 5.0)
+    calls = []
+    monkeypatch.setattr(L.Loop, "build", lambda self, i: calls.append(("dataset", i)))
+    monkeypatch.setattr(L.Loop, "train", lambda self, i: (_ for _ in ()).throw(L.DaggerError("train failed")))
+    with pytest.raises(L.DaggerError, match="train failed"):
+        loop.run()
+    assert calls == [("dataset", 0)]
+    state = json.load(open(tmp_path / "state.json"))
+    assert set(state["done"]) == {"0:collect", "0:dataset"}
+
+
+# -- a real DAgger episode -----------------------------------------------------------------
+
+@pytest.mark.skipif(not os.path.exists(os.path.join(BIN, "navstack_node")), reason="stack not built")
+def test_dagger_episode_labels_every_tick(tmp_path):
+    result = subprocess.run([sys.executable, "-P", "-m", "dln.ros.collect", "--method", "dagger", "--policy",
+                             "proposed", "--beta", "0.5", "--dagger-param", "segment=5", "--suites", "E4", "--limit",
+                             "1", "--workers", "1", "--out", str(tmp_path)], capture_output=True, text=True,
+                            timeout=400, env=dict(os.environ, DLN_RUN_TAG=str(tmp_path)))
+    assert result.returncode == 0, result.stderr[-3000:]
+    with open(tmp_path / "index.csv", newline="") as f:
+        (row,) = list(csv.DictReader(f))
+    assert row["method"] == "dagger-proposed" and row["outcome"] in ("reached", "timeout"), row
+    import rosbag
+    with rosbag.Bag(row["bag"]) as bag:
+        labels = [m for _, m, _ in bag.read_messages(["/dagger/label"])]
+        cmds = [m for _, m, _ in bag.read_messages(["/cmd_vel"])]
+        states = [m for _, m, _ in bag.read_messages(["/sim/state"])]
+    ticks = int(row["ticks"])
+    # one label per tick answered, each stamped with its tick, in order
+    stamps = [m.header.stamp.to_sec() for m in labels]
+    assert len(labels) >= ticks and stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
+    state_stamps = {round(s.header.stamp.to_sec(), 3) for s in states}
+    assert all(round(t, 3) in state_stamps for t in stamps)
+    # the executed command is the driver's answer, tick by tick (cmd_vel and labels in order)
+    for label, cmd in zip(labels, cmds):
+        v, w = (label.expert_v, label.expert_w) if label.driver == label.EXPERT else (label.learner_v, label.learner_w)
+        assert (cmd.linear.x, cmd.angular.z) == (v, w)
+    drivers = [m.driver for m in labels]
+    assert G.EXPERT in drivers and G.LEARNER in drivers   # beta 0.5 over a whole episode
+    assert any(m.reason == "mixing" for m in labels)
+    # the two controllers disagree somewhere: the expert's answers are its own
+    assert any(abs(m.learner_v - m.expert_v) > 1e-3 or abs(m.learner_w - m.expert_w) > 1e-3 for m in labels)
