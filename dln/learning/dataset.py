@@ -6,7 +6,10 @@ Every input goes through ``dln.learning.features`` (the same code the navigation
 One sample per ``spec.sample_rate`` (2 Hz), aligned on scan stamps; see docs/learning.md
 for the schema and every choice. Works on simulator bags and on real-robot bags (scan,
 odom, tf, tracked_persons, cmd_vel and a global plan: ``global_plan/sampled`` or only
-the full ``global_plan``; no ``sim/state``, no ``clock`` needed).
+the full ``global_plan``; no ``sim/state``, no ``clock`` needed). Bags of closed-loop
+imitation (DAgger) also hold ``dagger/label``: the expert's command at every tick becomes the
+command label, and each sample records who drove and whether its future poses are the
+expert's own motion (``driver``, ``future_ok``).
 """
 import argparse
 import bisect
@@ -23,7 +26,8 @@ import numpy as np
 from dln.learning import features as F
 from dln.robot import robot
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+READABLE_VERSIONS = (1, 2)  # version 1: no driver, future_ok, expert_fraction (read as ones)
 GOAL_TOLERANCE = robot().goal_tolerance   # m, config/robot.yaml (docs/metrics.md)
 STAMP_TOL = 1e-3          # s: two stamps this close are the same tick
 ODOM_HOLD = 0.1           # s: a scan this much after the last odometry still uses it
@@ -43,9 +47,12 @@ TOPICS = {
     "cmd": ("/cmd_vel", ("geometry_msgs/Twist", "geometry_msgs/TwistStamped")),
     "state": ("/sim/state", ("deep_local_nav/SimState",)),
     "events": ("/sim/episode", ("deep_local_nav/EpisodeEvent",)),
+    "label": ("/dagger/label", ("deep_local_nav/DaggerLabel",)),
 }
-REQUIRED = ("scan", "odom", "tf", "persons", "cmd")  # plus one of sampled / plan
-DROP_REASONS = ("no odom", "no tf", "no plan", "no cmd", "no future")
+REQUIRED = ("scan", "odom", "tf", "persons", "cmd")  # plus one of sampled / plan; cmd not with labels
+DROP_REASONS = ("no odom", "no tf", "no plan", "no cmd", "no label", "no future")
+DRIVER_EXPERT = 1         # DaggerLabel.EXPERT (LEARNER = 0)
+UNLABELLED_WARN = 0.05    # warn when more than this share of an episode's ticks has no label
 
 
 class BagError(Exception):
@@ -215,6 +222,7 @@ class BagData:
         self.subgoals = []         # (t, frame, x, y, yaw)
         self.states = []           # (t, episode, scenario, tipped, (x, y), (gx, gy), missed_deadlines)
         self.outcomes = {}         # sim episode number -> outcome of its ENDED event (sim/episode)
+        self.labels = []           # dagger/label: (t, expert_v, expert_w, driver)
 
 
 def _select(stamp, due, period, tol):
@@ -248,7 +256,9 @@ def read_bag(path, topics, spec):
                                               f"{' or '.join(types)}")
                 if info[name].message_count > 0:
                     present[key] = name
-        missing = [topics[k] for k in REQUIRED if k not in present]
+        # with labels the command labels come from them: cmd_vel is not needed
+        required = [k for k in REQUIRED if not (k == "cmd" and "label" in present)]
+        missing = [topics[k] for k in required if k not in present]
         if "sampled" not in present and "plan" not in present:
             missing.append(f"a global plan ({topics['sampled']} or {topics['plan']})")
         if missing:
@@ -309,6 +319,8 @@ def _read_messages(bag, present, spec):
         elif key == "events":
             if msg.event == 1 and msg.outcome:  # ENDED
                 data.outcomes[int(msg.episode)] = msg.outcome
+        elif key == "label":
+            data.labels.append((_sec(msg.header.stamp), float(msg.expert_v), float(msg.expert_w), int(msg.driver)))
     return data
 
 
@@ -476,158 +488,283 @@ def _subgoal_from_plan_points(points, robot_xy, lookahead):
     return float(g[0]), float(g[1]), math.atan2(g[1] - robot_xy[1], g[0] - robot_xy[0])
 
 
-def build_samples(data, spec, cmd_mode="auto"):
-    """Phase 2: (episode dicts with their sample rows, drop counts, cmd alignment mode, (agree, checked)
-    of command_agreement)."""
-    drops = collections.Counter()
-    cmd_of_scan, mode, agreement = align_commands(data, cmd_mode)
-    odom = np.asarray(data.odom, dtype=np.float64).reshape(-1, 6)
-    order = np.argsort(odom[:, 0], kind="stable")
-    odom = odom[order]
-    odom_t = odom[:, 0]
-    odom_pose = [tuple(p) for p in odom[:, 1:4]]
-    tf = data.tf
-    odom_frame = data.odom_frame or "odom"
-    sampled = sorted(data.sampled, key=lambda s: s[0])
-    sampled_t = [s[0] for s in sampled]
-    subgoals = sorted(data.subgoals, key=lambda s: s[0])
-    subgoal_t = [s[0] for s in subgoals]
-    persons = sorted(enumerate(data.persons), key=lambda ip: (ip[1][0], ip[0]))
-    need_cursor = bool(data.plans) and any(
-        _near(sampled_t, data.scan_stamps[i]) < 0 or _near(subgoal_t, data.scan_stamps[i]) < 0 for i in data.selected)
-    episodes = []
-    for lo, hi, states in _segments(data):
-        first_state, final_state = states if states else (None, None)
-        in_seg = (odom_t >= lo) & (odom_t <= hi)
-        seg_idx = np.nonzero(in_seg)[0]
-        seg_odom = [tuple(odom[i]) for i in seg_idx]
-        seg_t = odom_t[seg_idx]
-        seg_pose = [odom_pose[i] for i in seg_idx]
-        outcome = _outcome(final_state, data, tf, seg_odom)
-        pad = outcome == "reached"
-        poses_for_labels = np.array([(p[0], p[1], p[2], p[3]) for p in seg_odom]).reshape(-1, 4)
-        history = F.PeopleHistory(spec)
-        cursor = _PlanCursor(data.plans, spec)
-        next_person = 0
-        next_odom = 0  # index into seg_idx for the plan cursor's per-odometry steps
-        last_step = None
-        rows = collections.defaultdict(list)
-        for sel_k, scan_i in enumerate(data.selected):
-            t = data.scan_stamps[scan_i]
-            if not (lo <= t <= hi):
+class _Labels:
+    """A bag's dagger/label messages (one per control tick of a learner driving with the expert
+    watching), sorted by stamp: the expert's command and who drove."""
+
+    def __init__(self, labels):
+        labels = sorted(labels, key=lambda lab: lab[0])
+        self.t = [lab[0] for lab in labels]
+        self.cmd = [(lab[1], lab[2]) for lab in labels]
+        self.driver = np.array([lab[3] for lab in labels], dtype=np.uint8)
+
+    def __bool__(self):
+        return bool(self.t)
+
+    def at(self, t):
+        """Index of the label of the tick stamped t, or -1."""
+        return _near(self.t, t)
+
+    def _range(self, t0, t1):
+        return bisect.bisect_left(self.t, t0), bisect.bisect_right(self.t, t1)
+
+    def expert_throughout(self, t0, t1):
+        """Whether every label stamped in [t0, t1] has driver EXPERT."""
+        i, j = self._range(t0, t1)
+        return bool(np.all(self.driver[i:j] == DRIVER_EXPERT))
+
+    def expert_fraction(self, lo, hi):
+        """Share of the labels in [lo, hi] whose command the expert drove (NaN without labels)."""
+        i, j = self._range(lo, hi)
+        return float(np.mean(self.driver[i:j] == DRIVER_EXPERT)) if j > i else math.nan
+
+
+class _Drop(Exception):
+    """A sample tick left out; the message is its drop reason (DROP_REASONS)."""
+
+
+class _Bag:
+    """What every episode of a bag shares: the odometry, plans, sub-goals and people sorted by
+    stamp, the command of every scan and the labels."""
+
+    def __init__(self, data, spec, cmd_of_scan):
+        self.data = data
+        odom = np.asarray(data.odom, dtype=np.float64).reshape(-1, 6)
+        self.odom = odom[np.argsort(odom[:, 0], kind="stable")]
+        self.odom_t = self.odom[:, 0]
+        self.odom_pose = [tuple(p) for p in self.odom[:, 1:4]]
+        self.tf = data.tf
+        self.odom_frame = data.odom_frame or "odom"
+        self.sampled = sorted(data.sampled, key=lambda s: s[0])
+        self.sampled_t = [s[0] for s in self.sampled]
+        self.subgoals = sorted(data.subgoals, key=lambda s: s[0])
+        self.subgoal_t = [s[0] for s in self.subgoals]
+        self.persons = sorted(enumerate(data.persons), key=lambda ip: (ip[1][0], ip[0]))
+        # the planner's hint chain is stepped only when G or the sub-goal of some tick must come
+        # from the full plan
+        self.need_cursor = bool(data.plans) and any(
+            _near(self.sampled_t, data.scan_stamps[i]) < 0 or _near(self.subgoal_t, data.scan_stamps[i]) < 0
+            for i in data.selected)
+        self.cmd_of_scan = cmd_of_scan
+        self.labels = _Labels(data.labels)
+
+
+class _Episode:
+    """The samples of one episode (the bag's ticks in [lo, hi]), built tick by tick in stamp order."""
+
+    def __init__(self, bag, spec, lo, hi, states, drops):
+        self.bag, self.spec, self.lo, self.hi, self.drops = bag, spec, lo, hi, drops
+        self.first_state, final_state = states if states else (None, None)
+        in_seg = (bag.odom_t >= lo) & (bag.odom_t <= hi)
+        self.seg_idx = np.nonzero(in_seg)[0]
+        seg_odom = [tuple(bag.odom[i]) for i in self.seg_idx]
+        self.seg_t = bag.odom_t[self.seg_idx]
+        self.seg_pose = [bag.odom_pose[i] for i in self.seg_idx]
+        self.outcome = _outcome(final_state, bag.data, bag.tf, seg_odom)
+        self.pad = self.outcome == "reached"
+        self.poses_for_labels = np.array([(p[0], p[1], p[2], p[3]) for p in seg_odom]).reshape(-1, 4)
+        self.history = F.PeopleHistory(spec)
+        self.cursor = _PlanCursor(bag.data.plans, spec)
+        self.next_person = 0
+        self.next_odom = 0  # index into seg_idx for the plan cursor's per-odometry steps
+        self.last_step = None
+        self.future_unavailable = 0
+        self.rows = collections.defaultdict(list)
+
+    def _feed_people(self, t):
+        """Every tracker message up to t feeds the history (not only the sampled ticks)."""
+        bag = self.bag
+        while self.next_person < len(bag.persons) and bag.persons[self.next_person][1][0] <= t + STAMP_TOL:
+            pt, pframe, plist = bag.persons[self.next_person][1]
+            self.next_person += 1
+            if not (self.lo <= pt <= self.hi):
                 continue
-            # people up to t (every tracker message feeds the history, not only the sampled ticks)
-            while next_person < len(persons) and persons[next_person][1][0] <= t + STAMP_TOL:
-                pt, pframe, plist = persons[next_person][1]
-                next_person += 1
-                if not (lo <= pt <= hi):
-                    continue
-                if pframe and pframe != odom_frame:
-                    try:
-                        T = tf.lookup(odom_frame, pframe, pt)
-                    except LookupError:
-                        continue
-                    plist = [(pid,) + tuple(F.compose(T, (x, y, 0.0))[:2]) for pid, x, y in plist]
-                history.update(pt, plist)
-            # planner steps (hint chain) at every odometry message up to t, when G or the sub-goal
-            # of some tick must come from the full plan
-            while need_cursor and next_odom < len(seg_idx) and seg_t[next_odom] <= t + STAMP_TOL:
-                ot = seg_t[next_odom]
-                op = seg_pose[next_odom]
-                next_odom += 1
-                plan = cursor.at(ot)
-                if plan is None:
-                    continue
+            if pframe and pframe != bag.odom_frame:
                 try:
-                    rp = F.compose(tf.lookup(plan[1], odom_frame, ot), op)
+                    T = bag.tf.lookup(bag.odom_frame, pframe, pt)
                 except LookupError:
                     continue
-                last_step = (ot, cursor.advance(ot, rp[:2]))
-            # odometry at t
-            pose = F.interpolate_pose(seg_t, seg_pose, t, MAX_POSE_GAP) if len(seg_t) else None
-            if pose is None and len(seg_t) and 0 <= t - seg_t[-1] <= ODOM_HOLD:
-                pose = seg_pose[-1]
-            if pose is None:
-                drops["no odom"] += 1
-                continue
-            j = int(np.searchsorted(seg_t, t + STAMP_TOL)) - 1
-            v, w = odom[seg_idx[max(j, 0)], 4:6]
-            # G
-            gi = _near(sampled_t, t)
-            plan = cursor.at(t)
-            closest = None
-            if gi >= 0 and len(sampled[gi][2]) == spec.plan_points:
-                g_frame, g_pts = sampled[gi][1], sampled[gi][2]
-            elif plan is not None:
-                g_frame = plan[1]
-                if last_step is None or abs(last_step[0] - t) > STAMP_TOL or last_step[1] is None:
-                    try:
-                        rp = F.compose(tf.lookup(g_frame, odom_frame, t), pose)
-                    except LookupError:
-                        drops["no tf"] += 1
-                        continue
-                    last_step = (t, cursor.advance(t, rp[:2]))
-                g_pts, closest = last_step[1]
-            else:
-                drops["no plan"] += 1
+                plist = [(pid,) + tuple(F.compose(T, (x, y, 0.0))[:2]) for pid, x, y in plist]
+            self.history.update(pt, plist)
+
+    def _step_planner(self, t):
+        """Planner steps (hint chain) at every odometry message up to t."""
+        bag = self.bag
+        while bag.need_cursor and self.next_odom < len(self.seg_idx) and self.seg_t[self.next_odom] <= t + STAMP_TOL:
+            ot = self.seg_t[self.next_odom]
+            op = self.seg_pose[self.next_odom]
+            self.next_odom += 1
+            plan = self.cursor.at(ot)
+            if plan is None:
                 continue
             try:
-                robot_map = F.compose(tf.lookup(g_frame, odom_frame, t), pose)
+                rp = F.compose(bag.tf.lookup(plan[1], bag.odom_frame, ot), op)
             except LookupError:
-                drops["no tf"] += 1
                 continue
-            # sub-goal
-            si = _near(subgoal_t, t)
-            if si >= 0:
-                _, s_frame, sx, sy, syaw = subgoals[si]
-                try:
-                    robot_s = robot_map if s_frame == g_frame else F.compose(tf.lookup(s_frame, odom_frame, t), pose)
-                except LookupError:
-                    drops["no tf"] += 1
-                    continue
-                subgoal = F.subgoal_input((sx, sy), robot_s, syaw, spec)
-            elif plan is not None and plan[1] == g_frame:
-                if closest is None and last_step is not None and abs(last_step[0] - t) <= STAMP_TOL and last_step[1]:
-                    closest = last_step[1][1]
-                if closest is None:
-                    closest = F.closest_path_index(plan[2], robot_map[:2], cursor.hint, spec.plan_search_back,
-                                                   spec.plan_search_ahead)
-                sx, sy, syaw = F.subgoal_pose_from_path(plan[2], closest, robot_map[:2], spec.subgoal_lookahead)
-                subgoal = F.subgoal_input((sx, sy), robot_map, syaw, spec)
-            else:
-                sx, sy, syaw = _subgoal_from_plan_points(g_pts, robot_map[:2], spec.subgoal_lookahead)
-                subgoal = F.subgoal_input((sx, sy), robot_map, syaw, spec)
-            # command, labels
-            c = cmd_of_scan[scan_i]
-            if c < 0:
-                drops["no cmd"] += 1
-                continue
-            future = F.future_pose_labels(poses_for_labels, t, spec, pad=pad, max_gap=MAX_POSE_GAP)
+            self.last_step = (ot, self.cursor.advance(ot, rp[:2]))
+
+    def _odometry(self, t):
+        """(pose in odom, v, w) at t."""
+        seg_t, seg_pose = self.seg_t, self.seg_pose
+        pose = F.interpolate_pose(seg_t, seg_pose, t, MAX_POSE_GAP) if len(seg_t) else None
+        if pose is None and len(seg_t) and 0 <= t - seg_t[-1] <= ODOM_HOLD:
+            pose = seg_pose[-1]
+        if pose is None:
+            raise _Drop("no odom")
+        j = int(np.searchsorted(seg_t, t + STAMP_TOL)) - 1
+        v, w = self.bag.odom[self.seg_idx[max(j, 0)], 4:6]
+        return pose, v, w
+
+    def _lookup(self, frame, t):
+        try:
+            return self.bag.tf.lookup(frame, self.bag.odom_frame, t)
+        except LookupError:
+            raise _Drop("no tf")
+
+    def _global_plan(self, t, pose):
+        """G at t: (frame, points, full plan in effect or None, closest index or None, robot pose in G's frame)."""
+        bag, spec = self.bag, self.spec
+        gi = _near(bag.sampled_t, t)
+        plan = self.cursor.at(t)
+        closest = None
+        if gi >= 0 and len(bag.sampled[gi][2]) == spec.plan_points:
+            g_frame, g_pts = bag.sampled[gi][1], bag.sampled[gi][2]
+        elif plan is not None:
+            g_frame = plan[1]
+            if self.last_step is None or abs(self.last_step[0] - t) > STAMP_TOL or self.last_step[1] is None:
+                rp = F.compose(self._lookup(g_frame, t), pose)
+                self.last_step = (t, self.cursor.advance(t, rp[:2]))
+            g_pts, closest = self.last_step[1]
+        else:
+            raise _Drop("no plan")
+        robot_map = F.compose(self._lookup(g_frame, t), pose)
+        return g_frame, g_pts, plan, closest, robot_map
+
+    def _subgoal(self, t, pose, g_frame, g_pts, plan, closest, robot_map):
+        """The sub-goal input: the recorded sub-goal, else 2 m along the full plan, else along G."""
+        bag, spec = self.bag, self.spec
+        si = _near(bag.subgoal_t, t)
+        if si >= 0:
+            _, s_frame, sx, sy, syaw = bag.subgoals[si]
+            robot_s = robot_map if s_frame == g_frame else F.compose(self._lookup(s_frame, t), pose)
+            return F.subgoal_input((sx, sy), robot_s, syaw, spec)
+        if plan is not None and plan[1] == g_frame:
+            last = self.last_step
+            if closest is None and last is not None and abs(last[0] - t) <= STAMP_TOL and last[1]:
+                closest = last[1][1]
+            if closest is None:
+                closest = F.closest_path_index(plan[2], robot_map[:2], self.cursor.hint, spec.plan_search_back,
+                                               spec.plan_search_ahead)
+            sx, sy, syaw = F.subgoal_pose_from_path(plan[2], closest, robot_map[:2], spec.subgoal_lookahead)
+        else:
+            sx, sy, syaw = _subgoal_from_plan_points(g_pts, robot_map[:2], spec.subgoal_lookahead)
+        return F.subgoal_input((sx, sy), robot_map, syaw, spec)
+
+    def _command(self, t, scan_i):
+        """(cmd label, driver): the label's expert command in a labelled bag, else the cmd_vel
+        that answered the tick (the expert's own: driver EXPERT)."""
+        labels = self.bag.labels
+        if labels:
+            li = labels.at(t)
+            if li < 0:
+                raise _Drop("no label")
+            return labels.cmd[li], int(labels.driver[li])
+        c = self.bag.cmd_of_scan[scan_i]
+        if c < 0:
+            raise _Drop("no cmd")
+        return self.bag.data.cmds[c], DRIVER_EXPERT
+
+    def _future(self, t):
+        """(future poses, future_ok). Without labels every future is the expert's own motion and a
+        tick without one is dropped; with labels such a tick is kept with zeros and future_ok 0,
+        and future_ok is 1 only when the expert drove every tick of [t, t + horizon]."""
+        spec, labels = self.spec, self.bag.labels
+        future = F.future_pose_labels(self.poses_for_labels, t, spec, pad=self.pad, max_gap=MAX_POSE_GAP)
+        if not labels:
             if future is None:
-                drops["no future"] += 1
-                continue
-            people, mask = history.features(pose, t, spec)
-            rows["ranges"].append(data.ranges[sel_k])
-            rows["plan"].append(F.plan_input(g_pts, robot_map, spec))
-            rows["subgoal"].append(subgoal)
-            rows["odom"].append(F.odom_input(v, w))
-            rows["people"].append(people)
-            rows["people_mask"].append(mask)
-            rows["cmd"].append(np.asarray(data.cmds[c], dtype=np.float32))
-            rows["future"].append(future)
-            rows["t"].append(t)
-            rows["pose_map"].append(robot_map)
-        scenario_path = first_state[2] if first_state else ""
-        t_lo = seg_t[0] if len(seg_t) else math.nan
-        t_hi = seg_t[-1] if len(seg_t) else math.nan
-        episodes.append({
+                raise _Drop("no future")
+            return future, 1
+        if future is None:
+            self.future_unavailable += 1
+            return np.zeros((spec.future_steps, 4), dtype=np.float32), 0
+        horizon = spec.future_steps * spec.future_dt
+        ok = labels.expert_throughout(max(t - STAMP_TOL, self.lo), min(t + horizon + STAMP_TOL, self.hi))
+        return future, int(ok)
+
+    def tick(self, sel_k, scan_i):
+        """One sample tick: appends its row, or counts its drop reason."""
+        t = self.bag.data.scan_stamps[scan_i]
+        self._feed_people(t)
+        self._step_planner(t)
+        try:
+            pose, v, w = self._odometry(t)
+            g_frame, g_pts, plan, closest, robot_map = self._global_plan(t, pose)
+            subgoal = self._subgoal(t, pose, g_frame, g_pts, plan, closest, robot_map)
+            cmd, driver = self._command(t, scan_i)
+            future, future_ok = self._future(t)
+        except _Drop as d:
+            self.drops[str(d)] += 1
+            return
+        people, mask = self.history.features(pose, t, self.spec)
+        rows = self.rows
+        rows["ranges"].append(self.bag.data.ranges[sel_k])
+        rows["plan"].append(F.plan_input(g_pts, robot_map, self.spec))
+        rows["subgoal"].append(subgoal)
+        rows["odom"].append(F.odom_input(v, w))
+        rows["people"].append(people)
+        rows["people_mask"].append(mask)
+        rows["cmd"].append(np.asarray(cmd, dtype=np.float32))
+        rows["future"].append(future)
+        rows["t"].append(t)
+        rows["pose_map"].append(robot_map)
+        rows["driver"].append(driver)
+        rows["future_ok"].append(future_ok)
+
+    def label_coverage(self):
+        """(scan ticks of the episode, how many of them have no label); (0, 0) without labels."""
+        labels = self.bag.labels
+        if not labels:
+            return 0, 0
+        stamps = [t for t in self.bag.data.scan_stamps if self.lo <= t <= self.hi]
+        return len(stamps), sum(labels.at(t) < 0 for t in stamps)
+
+    def result(self):
+        scenario_path = self.first_state[2] if self.first_state else ""
+        t_lo = self.seg_t[0] if len(self.seg_t) else math.nan
+        t_hi = self.seg_t[-1] if len(self.seg_t) else math.nan
+        labels = self.bag.labels
+        ticks, unlabelled = self.label_coverage()
+        return {
             "scenario": os.path.splitext(os.path.basename(scenario_path))[0] if scenario_path else "",
             "scenario_path": scenario_path,
-            "sim_episode": first_state[1] if first_state else -1,
-            "outcome": outcome,
+            "sim_episode": self.first_state[1] if self.first_state else -1,
+            "outcome": self.outcome,
             "duration": float(t_hi - t_lo),
-            "rows": rows,
-        })
+            "rows": self.rows,
+            "expert_fraction": labels.expert_fraction(self.lo, self.hi) if labels else 1.0,
+            "ticks": ticks,
+            "unlabelled_ticks": unlabelled,
+            "future_unavailable": self.future_unavailable,
+        }
+
+
+def build_samples(data, spec, cmd_mode="auto"):
+    """Phase 2: (episode dicts with their sample rows, drop counts, cmd alignment mode, (agree, checked)
+    of command_agreement). In a bag with dagger/label messages the command labels come from them
+    (mode "label") instead of the cmd_vel alignment."""
+    drops = collections.Counter()
+    if data.labels:
+        cmd_of_scan, mode, agreement = np.full(len(data.scan_stamps), -1, dtype=np.int64), "label", (0, 0)
+    else:
+        cmd_of_scan, mode, agreement = align_commands(data, cmd_mode)
+    bag = _Bag(data, spec, cmd_of_scan)
+    episodes = []
+    for lo, hi, states in _segments(data):
+        ep = _Episode(bag, spec, lo, hi, states, drops)
+        for sel_k, scan_i in enumerate(data.selected):
+            if lo <= data.scan_stamps[scan_i] <= hi:
+                ep.tick(sel_k, scan_i)
+        episodes.append(ep.result())
     return episodes, drops, mode, agreement
 
 
@@ -648,7 +785,14 @@ def _columns(spec):
         "episode": ((), np.int32, None),
         "t": ((), np.float64, None),
         "pose_map": ((3,), np.float64, None),
+        "driver": ((), np.uint8, None),
+        "future_ok": ((), np.uint8, None),
     }
+
+
+# per-sample columns of schema 2 that rows of plain demonstrations may leave out (all ones: the
+# expert drove, and the future is the expert's own motion)
+ONES_BY_DEFAULT = ("driver", "future_ok")
 
 
 class H5Writer:
@@ -673,6 +817,8 @@ class H5Writer:
                 ds = self.h5[name]
                 if name == "episode":
                     arr = np.full(n, index, dtype=dtype)
+                elif name in ONES_BY_DEFAULT:
+                    arr = np.asarray(rows[name] if name in rows else np.ones(n), dtype=np.int64).astype(dtype)
                 else:
                     arr = np.asarray(rows[name], dtype=np.float64 if dtype == np.float64 else np.float32)
                     arr = arr.astype(dtype).reshape((n,) + shape)
@@ -689,6 +835,7 @@ class H5Writer:
         e["first"].append(self.n)
         e["count"].append(n)
         e["duration"].append(ep["duration"])
+        e["expert_fraction"].append(ep.get("expert_fraction", 1.0))
         self.n += n
 
     def close(self, extra_attrs):
@@ -701,6 +848,8 @@ class H5Writer:
         g.create_dataset("first", data=np.array(self.episodes["first"], dtype=np.int64), track_times=False)
         g.create_dataset("count", data=np.array(self.episodes["count"], dtype=np.int64), track_times=False)
         g.create_dataset("duration", data=np.array(self.episodes["duration"], dtype=np.float64), track_times=False)
+        g.create_dataset("expert_fraction", data=np.array(self.episodes["expert_fraction"], dtype=np.float64),
+                         track_times=False)
         s = self.h5.create_group("skipped")
         s.create_dataset("bag", data=np.array([b for b, _ in self.skipped], dtype=object), dtype=strs,
                          track_times=False)
@@ -718,14 +867,31 @@ class H5Writer:
 
 
 def open_dataset(path):
-    """(h5py.File, FeatureSpec) of a dataset written here; refuses another schema version."""
+    """(h5py.File, FeatureSpec) of a dataset written here (schema 1 or 2; read the columns with
+    read_column); refuses another schema version."""
     import h5py
     h5 = h5py.File(path, "r")
     version = int(h5.attrs.get("schema_version", -1))
-    if version != SCHEMA_VERSION:
+    if version not in READABLE_VERSIONS:
         h5.close()
-        raise ValueError(f"{path}: dataset schema version {version}, this code reads {SCHEMA_VERSION}")
+        raise ValueError(f"{path}: dataset schema version {version}, this code reads "
+                         f"{' and '.join(map(str, READABLE_VERSIONS))}")
     return h5, F.FeatureSpec.from_json(h5.attrs["feature_spec"])
+
+
+def read_column(h5, name, n=None):
+    """The first n rows (all: None) of a dataset of an open_dataset file, e.g. "cmd" or
+    "episodes/expert_fraction". A version-1 file has no driver, future_ok, expert_fraction: they
+    read as ones (its samples are plain demonstrations)."""
+    if name in h5:
+        return h5[name][:n] if n is not None else h5[name][:]
+    if int(h5.attrs["schema_version"]) == 1:
+        if name in ONES_BY_DEFAULT:
+            total = h5["t"].shape[0]
+            return np.ones(total if n is None else min(n, total), dtype=np.uint8)
+        if name == "episodes/expert_fraction":
+            return np.ones(h5["episodes/first"].shape[0], dtype=np.float64)[:n]
+    raise ValueError(f"{h5.filename}: no dataset {name!r} (schema {int(h5.attrs['schema_version'])})")
 
 
 # --------------------------------------------------------------------------------------
@@ -767,6 +933,16 @@ def _geometry_warning(bag_name, geoms, spec, warned):
               f"angle; {outside} model beams outside the sensor's field of view read {spec.lidar_clip:g} m (free)")
 
 
+def _label_warning(path, episodes, topic):
+    """One line for a labelled bag where more than 5 % of an episode's ticks have no label."""
+    bad = [ep for ep in episodes if ep["ticks"] and ep["unlabelled_ticks"] > UNLABELLED_WARN * ep["ticks"]]
+    if bad:
+        worst = max(bad, key=lambda ep: ep["unlabelled_ticks"] / ep["ticks"])
+        _warn(f"warning: {path}: {len(bad)} of {len(episodes)} episode(s) have more than {UNLABELLED_WARN:.0%} of "
+              f"their ticks without a {topic} message (worst {worst['unlabelled_ticks']} of {worst['ticks']}); "
+              f"those sample ticks are dropped (no label)")
+
+
 def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=False, progress=None, outcomes=None):
     """Converts ``bags`` into ``out``. Returns (exit status, summary dict)."""
     from tqdm import tqdm
@@ -777,6 +953,7 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
     writer = H5Writer(tmp, spec)
     warned = set()
     total_drops = collections.Counter()
+    labelled = {"bags": 0, "labels": 0, "expert": 0, "future_unavailable": 0}
     single = len(bags) == 1
     ok_bags = 0
     try:
@@ -785,7 +962,8 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
             name = os.path.basename(path)
             t0 = time.time()
             row = {"bag": name, "path": path, "status": "converted", "reason": "", "samples": 0, "episodes": 0,
-                   "cmd_alignment": "", "cmd_check": "", "dropped": "", "seconds": 0.0}
+                   "cmd_alignment": "", "cmd_check": "", "dropped": "", "future_unavailable": 0,
+                   "expert_fraction": 1.0, "seconds": 0.0}
             try:
                 data = read_bag(path, topics, spec)
                 episodes, drops, mode, (agree, checked) = build_samples(data, spec, cmd_mode)
@@ -810,6 +988,7 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
                 rows_index.append(row)
                 continue
             _geometry_warning(name, data.geometries, spec, warned)
+            _label_warning(path, episodes, topics["label"])
             n = 0
             kept = [ep for ep in episodes if outcomes is None or ep["outcome"] in outcomes]
             for ep in episodes:
@@ -821,6 +1000,14 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
                 n += len(ep["rows"]["t"])
             total_drops.update(drops)
             ok_bags += 1
+            if data.labels:
+                expert = sum(lab[3] == DRIVER_EXPERT for lab in data.labels)
+                unavailable = sum(ep["future_unavailable"] for ep in episodes)
+                labelled["bags"] += 1
+                labelled["labels"] += len(data.labels)
+                labelled["expert"] += expert
+                labelled["future_unavailable"] += unavailable
+                row.update(future_unavailable=unavailable, expert_fraction=round(expert / len(data.labels), 4))
             if checked >= 20 and agree < 0.8 * checked:
                 _warn(f"warning: {path}: the odometry follows the paired cmd_vel at only {agree} of {checked} ticks "
                       f"({mode}): the commands may be misaligned (try --cmd-align)")
@@ -841,7 +1028,7 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
             os.remove(tmp)
         raise
     summary = {"bags": len(bags), "converted": ok_bags, "skipped": len(writer.skipped), "samples": writer.n,
-               "episodes": len(writer.episodes["bag"]), "drops": dict(total_drops),
+               "episodes": len(writer.episodes["bag"]), "drops": dict(total_drops), "labelled": labelled,
                "seconds": time.time() - started, "index": rows_index}
     if index_path:
         write_index(index_path, rows_index)
@@ -858,7 +1045,7 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
 
 def write_index(path, rows):
     fields = ["bag", "path", "status", "reason", "samples", "episodes", "cmd_alignment", "cmd_check", "dropped",
-              "seconds"]
+              "future_unavailable", "expert_fraction", "seconds"]
     os.makedirs(os.path.dirname(os.path.abspath(path)) or ".", exist_ok=True)
     if path.endswith(".json"):
         with open(path, "w") as f:
@@ -887,7 +1074,8 @@ def parse_args(argv=None):
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--outcomes", default=None,
                    help="keep only episodes with these outcomes, comma-separated (e.g. reached: successful "
-                        "demonstrations only); default: all")
+                        "demonstrations only; not for DAgger bags, whose failed episodes are the most "
+                        "valuable); default: all")
     p.add_argument("--debug", action="store_true", help="let conversion errors raise (traceback)")
     return p.parse_args(argv)
 
@@ -927,6 +1115,11 @@ def main(argv=None):
           f"{s['samples']} samples in {s['episodes']} episode(s) in {s['seconds']:.1f} s")
     if drops:
         print(f"build_dataset: ticks dropped: {drops}")
+    lab = s["labelled"]
+    if lab["bags"]:
+        print(f"build_dataset: {lab['bags']} bag(s) with {topics['label']}: the expert drove "
+              f"{100.0 * lab['expert'] / lab['labels']:.1f} % of their {lab['labels']} ticks; kept with future_ok 0: "
+              f"future unavailable {lab['future_unavailable']}")
     if status == 0:
         print(f"build_dataset: wrote {args.out} ({os.path.getsize(args.out) / 1e6:.1f} MB, features "
               f"{spec.fingerprint()}, schema {SCHEMA_VERSION})" + (f"; index {args.index}" if args.index else ""))

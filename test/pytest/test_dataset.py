@@ -675,3 +675,149 @@ def test_outcomes_filter_keeps_successful_episodes_only(bags, tmp_path):
         assert "reached" in outcomes_all and len(set(outcomes_all)) > 1, outcomes_all
         assert outcomes_kept == ["reached"] * outcomes_all.count("reached")
         assert 0 < b["t"].shape[0] < a["t"].shape[0]
+
+
+# -- closed-loop imitation: bags with dagger/label -----------------------------------------
+
+def label_bag(src, dst, driver_of, skip=(), topic="/dagger/label"):
+    """A copy of bag ``src`` with one DaggerLabel per scan tick (its stamp), except at the tick
+    times (s, 0.1 s grid) in ``skip``: the k-th tick's expert answer (0.3 + 0.001 k, -0.2 -
+    0.001 k), driver ``driver_of(t)``. Returns {tick time: (expert_v, expert_w, driver)}."""
+    from deep_local_nav.msg import DaggerLabel
+    labels = {}
+    with rosbag.Bag(src) as s, rosbag.Bag(dst, "w") as d:
+        k = 0
+        for name, msg, t in s.read_messages():
+            d.write(name, msg, t)
+            if name != "/scan":
+                continue
+            tick = round(msg.header.stamp.to_sec(), 1)
+            if tick not in skip:
+                lab = DaggerLabel()
+                lab.header.stamp = msg.header.stamp
+                lab.expert_v, lab.expert_w = 0.3 + 0.001 * k, -0.2 - 0.001 * k
+                lab.learner_v, lab.learner_w = 9.0, 9.0  # never a label
+                lab.driver = driver_of(tick)
+                lab.reason = "mixing" if lab.driver == DaggerLabel.EXPERT else ""
+                d.write(topic, lab, t)
+                labels[tick] = (lab.expert_v, lab.expert_w, lab.driver)
+            k += 1
+    return labels
+
+
+def expected_future_ok(t, labels, t_end, reached):
+    """The rule by hand: the future is available (the goal was reached, or the episode lasts
+    5 s more) and the expert drove every labelled tick of [t, t + 5 s]."""
+    available = reached or t + 5.0 <= t_end + 1e-6
+    return int(available and all(d == 1 for s, (_, _, d) in labels.items() if t - 1e-6 <= s <= t + 5.0 + 1e-6))
+
+
+INPUTS = ("ranges", "plan", "subgoal", "odom", "people", "people_mask", "pose_map")
+
+
+def test_labelled_bag_commands_driver_and_future_ok(bags, curve_h5, tmp_path):
+    """The curve episode (ticks 1.0 .. 9.0 s, a time-out) with labels: the learner drives until
+    2.0 s and again from the switch on; no label at 3.0 s. Sample 2.5 s is 4.9, 5.0 and 5.1 s
+    before the expert -> learner switch at 7.4, 7.5 and 7.6 s."""
+    with h5py.File(curve_h5, "r") as h:
+        plain = {name: h[name][:] for name in h if isinstance(h[name], h5py.Dataset)}
+        assert np.all(plain["driver"] == 1) and np.all(plain["future_ok"] == 1)
+        assert list(h["episodes/expert_fraction"][:]) == [1.0]
+    t_end = round(read_back_end(bags["curve"]), 1)
+    for switch, want_25 in ((7.4, 0), (7.5, 0), (7.6, 1)):
+        bag = str(tmp_path / f"curve_{switch}.bag")
+        topic = "/mux/label" if switch == 7.6 else "/dagger/label"  # --topic label=NAME renames
+        labels = label_bag(bags["curve"], bag, lambda t: int(2.0 <= t < switch), skip={3.0}, topic=topic)
+        out, index = str(tmp_path / f"curve_{switch}.h5"), str(tmp_path / f"curve_{switch}.json")
+        r = run_cli("--bags", bag, "--out", out, "--index", index, *(["--topic", "label=" + topic] * (switch == 7.6)))
+        assert r.returncode == 0 and not r.stderr.strip(), r.stdout + r.stderr
+        assert "ticks dropped: no label 1" in r.stdout and "future unavailable 10" in r.stdout, r.stdout
+        row = json.load(open(index))[0]
+        assert row["dropped"] == "no label=1" and row["future_unavailable"] == 10 and row["cmd_alignment"] == "label"
+        with h5py.File(out, "r") as h:
+            t = h["t"][:]
+            np.testing.assert_allclose(t, [x for x in np.arange(1.0, 9.01, 0.5) if abs(x - 3.0) > 1e-6], atol=1e-6)
+            assert h["driver"].dtype == np.uint8 and h["future_ok"].dtype == np.uint8
+            assert h.attrs["schema_version"] == 2 and h["episodes/cmd_alignment"].asstr()[0] == "label"
+            expert = sum(d for _, _, d in labels.values()) / len(labels)
+            assert h["episodes/expert_fraction"][0] == pytest.approx(expert)
+            for i, ti in enumerate(t):
+                v, w, driver = labels[round(ti, 1)]
+                np.testing.assert_allclose(h["cmd"][i], [v, w], atol=1e-6)  # the expert's answer, not cmd_vel
+                assert h["driver"][i] == driver
+                assert h["future_ok"][i] == expected_future_ok(ti, labels, t_end, reached=False), (switch, ti)
+                j = np.nonzero(np.abs(plain["t"] - ti) < 1e-6)[0]
+                for name in INPUTS:  # the inputs of the plain conversion, tick for tick
+                    ref = plain[name][j[0]] if len(j) else None
+                    if ref is not None:
+                        assert np.array_equal(h[name][i], ref), (name, ti)
+                if len(j):
+                    assert np.array_equal(h["future"][i], plain["future"][j[0]])
+                else:   # no future in a time-out: kept with zeros (the unlabelled bag drops it)
+                    assert ti > t_end - 5.0 and not h["future"][i].any() and h["future_ok"][i] == 0
+            ok = dict(zip(np.round(t, 1), h["future_ok"][:]))
+        assert ok[2.0] == 1 and ok[2.5] == want_25 and ok[1.5] == 0
+        assert ok[3.5] == 0  # 4.1 s or less before the switch
+    # the labels on a topic the converter does not read: the plain conversion, unchanged
+    r = run_cli("--bags", str(tmp_path / "curve_7.6.bag"), "--out", str(tmp_path / "unread.h5"))
+    assert r.returncode == 0
+    with h5py.File(str(tmp_path / "unread.h5"), "r") as h:
+        for name, ref in plain.items():
+            assert np.array_equal(h[name][:], ref), name
+
+
+def read_back_end(bag_path):
+    """The last odometry stamp of a bag (s)."""
+    with rosbag.Bag(bag_path) as bag:
+        return max(m.header.stamp.to_sec() for _, m, _ in bag.read_messages(topics=["/odom"]))
+
+
+def test_labelled_reached_episode_needs_the_expert_until_the_end(bags, tmp_path):
+    """At the goal the future is padded: future_ok when the expert drove from t to the end."""
+    t_end = read_back_end(bags["reach"])
+    with h5py.File(run_plain(bags["reach"], tmp_path), "r") as h:
+        plain_t, plain_future = h["t"][:], h["future"][:]
+    for name, driver_of, want in (("late", lambda t: int(t >= 1.5), [0] + [1] * 9),
+                                  ("lost", lambda t: int(t < 5.0), [0] * 10)):
+        bag = str(tmp_path / f"reach_{name}.bag")
+        labels = label_bag(bags["reach"], bag, driver_of)
+        out = str(tmp_path / f"reach_{name}.h5")
+        assert run_cli("--bags", bag, "--out", out).returncode == 0
+        with h5py.File(out, "r") as h:
+            assert h["episodes/outcome"].asstr()[0] == "reached"
+            assert np.array_equal(h["t"][:], plain_t) and np.array_equal(h["future"][:], plain_future)
+            assert list(h["future_ok"][:]) == want
+            assert want == [expected_future_ok(t, labels, t_end, reached=True) for t in plain_t]
+
+
+def run_plain(bag, tmp_path):
+    out = str(tmp_path / (os.path.basename(bag) + ".plain.h5"))
+    assert run_cli("--bags", bag, "--out", out).returncode == 0
+    return out
+
+
+def test_labelled_bag_with_missing_labels_warns_once(bags, tmp_path):
+    for skip, warned in (({5.0, 5.1, 5.2, 5.3}, False), ({5.0, 5.1, 5.2, 5.3, 5.4}, True)):  # 4 or 5 of 81
+        bag = str(tmp_path / f"gaps_{len(skip)}.bag")
+        label_bag(bags["curve"], bag, lambda t: 1, skip=skip)
+        r = run_cli("--bags", bag, "--out", str(tmp_path / f"gaps_{len(skip)}.h5"))
+        assert r.returncode == 0
+        lines = [line for line in r.stderr.splitlines() if line.strip()]
+        if warned:
+            assert len(lines) == 1 and bag in lines[0] and "/dagger/label" in lines[0] and "5 of 81" in lines[0], lines
+        else:
+            assert not lines, lines
+        assert "no label 1" in r.stdout  # the sample tick 5.0 s
+
+
+def test_label_topic_of_another_type_is_one_error_line(tmp_path):
+    import genpy
+    from std_msgs.msg import String
+    bag = synthetic_bag(str(tmp_path / "syn.bag"))
+    with rosbag.Bag(bag, "a") as b:
+        b.write("/dagger/label", String(data="x"), genpy.Time(1, 0))
+    r = run_cli("--bags", bag, "--out", str(tmp_path / "x.h5"))
+    assert r.returncode == 1
+    lines = [line for line in (r.stdout + r.stderr).splitlines() if line.strip()]
+    assert lines == [f"build_dataset: error: {bag}: topic /dagger/label has type std_msgs/String, expected "
+                     "deep_local_nav/DaggerLabel"], lines
