@@ -128,7 +128,9 @@ def test_overfits_64_samples(samples):
     assert end * 10 <= start, (start, end)
 
 
-def _tiny_dataset(samples, path, episodes=4):
+def _tiny_dataset(samples, path, episodes=4, extra=None):
+    """The samples as `episodes` episodes of a dataset file; extra: more per-sample columns
+    (e.g. driver, future_ok; ones when left out)."""
     from dln.learning.dataset import H5Writer
     n = len(samples["ranges"])
     w = H5Writer(path, SPEC)
@@ -137,6 +139,7 @@ def _tiny_dataset(samples, path, episodes=4):
         sl = slice(e * per, (e + 1) * per)
         rows = {k: list(samples[k][sl]) for k in ("ranges", "plan", "subgoal", "odom", "people", "people_mask",
                                                    "cmd", "future")}
+        rows.update({k: list(v[sl]) for k, v in (extra or {}).items()})
         rows["t"] = list(np.arange(per) * 0.5)
         rows["pose_map"] = [np.zeros(3)] * per
         w.add_episode(f"ep{e}.bag", f"/x/ep{e}.bag", {"rows": rows, "scenario": f"s{e}", "scenario_path": "",
@@ -278,3 +281,157 @@ def test_odom_dropout_hides_the_odometry_in_training_only(samples, tmp_path):
     assert train_a == train_b and val_a != val_b
     (train_a, _), (train_b, _) = losses(0.0)
     assert train_a != train_b
+
+
+# -- several datasets, future_ok, --init (closed-loop imitation) ----------------------------
+
+def _labelled_dataset(samples, path, episodes=3):
+    """A dataset like a DAgger iteration's: every third sample learner-driven with future_ok 0."""
+    n = len(samples["ranges"])
+    ok = (np.arange(n) % 3 != 0).astype(np.uint8)
+    _tiny_dataset(samples, path, episodes, extra={"future_ok": ok, "driver": ok})
+    return ok
+
+
+@pytest.fixture(scope="module")
+def two_datasets(samples, tmp_path_factory):
+    root = tmp_path_factory.mktemp("two")
+    a, b = str(root / "demos.h5"), str(root / "dagger1.h5")
+    _tiny_dataset(samples, a)
+    ok = _labelled_dataset(samples, b)
+    return a, b, ok
+
+
+def test_two_datasets_are_concatenated_with_distinct_episodes(two_datasets, samples):
+    a, b, ok = two_datasets
+    data = T.Data([a, b], 0.25, 0)
+    per_a, per_b = 64 // 4, 64 // 3
+    assert data.num_episodes == 7 and data.num_samples == 64 + 3 * per_b
+    assert [f["samples"] for f in data.files] == [64, 3 * per_b] and [f["episodes"] for f in data.files] == [4, 3]
+    ep = data.arrays["episode"]
+    assert list(np.unique(ep[:64])) == [0, 1, 2, 3] and list(np.unique(ep[64:])) == [4, 5, 6]
+    assert np.array_equal(ep[64:], 4 + np.arange(3 * per_b) // per_b)
+    np.testing.assert_array_equal(data.arrays["cmd"][64:], samples["cmd"][:3 * per_b])
+    np.testing.assert_array_equal(data.arrays["future_ok"], np.concatenate([np.ones(64, np.uint8), ok[:3 * per_b]]))
+    # the split is by episode over both files, seeded; a single file keeps its old split
+    assert not set(ep[data.train_idx]) & set(ep[data.val_idx])
+    assert len(data.val_episodes) == 2 and len(data.train_episodes) == 5
+    single = T.Data(a, 0.25, 0)
+    assert list(single.val_episodes) == list(np.sort(np.random.default_rng(0).permutation(4)[:1]))
+    # the local planner only on future_ok samples; the controllers on every sample
+    lp_train, lp_val = data.stage_indices("lp")
+    assert np.all(data.arrays["future_ok"][lp_train] == 1) and np.all(data.arrays["future_ok"][lp_val] == 1)
+    assert len(lp_train) + len(lp_val) == int(data.arrays["future_ok"].sum())
+    for name in ("gc", "vc", "tc"):
+        tr, va = data.stage_indices(name)
+        assert np.array_equal(tr, data.train_idx) and np.array_equal(va, data.val_idx)
+
+
+def test_other_features_in_a_second_dataset_refused(two_datasets, tmp_path):
+    a, _, _ = two_datasets
+    other = str(tmp_path / "other.h5")
+    shutil.copy(a, other)
+    import h5py
+    with h5py.File(other, "a") as h:
+        h.attrs["feature_fingerprint"] = "0" * 16
+        h.attrs["feature_spec"] = F.FeatureSpec(beams=512).to_json()
+    with pytest.raises(T.TrainError) as e:
+        T.Data([a, other])
+    msg = str(e.value)
+    assert msg.startswith(f"{other}: features ") and a in msg and "\n" not in msg
+
+
+def test_version_1_dataset_reads_driver_and_future_ok_as_ones(samples, tmp_path):
+    import h5py
+    from dln.learning import dataset as D
+    path = str(tmp_path / "v1.h5")
+    _tiny_dataset(samples, path)
+    with h5py.File(path, "a") as h:  # what version 1 wrote: no driver, future_ok, expert_fraction
+        for name in ("driver", "future_ok", "episodes/expert_fraction"):
+            del h[name]
+        h.attrs["schema_version"] = 1
+    h, _ = D.open_dataset(path)
+    with h:
+        assert D.read_column(h, "driver").dtype == np.uint8 and np.all(D.read_column(h, "future_ok", 10) == 1)
+        assert len(D.read_column(h, "future_ok", 10)) == 10
+        assert np.array_equal(D.read_column(h, "episodes/expert_fraction"), np.ones(4))
+    data = T.Data(path, 0.25, 0)
+    assert np.all(data.arrays["driver"] == 1) and np.all(data.arrays["future_ok"] == 1)
+    with h5py.File(path, "a") as h:
+        h.attrs["schema_version"] = 3
+    with pytest.raises(T.TrainError, match="dataset schema version 3, this code reads 1 and 2"):
+        T.Data(path)
+
+
+def test_two_datasets_trained_logged_carded_and_a_changed_dataset_refused(two_datasets, tmp_path, capsys):
+    a, b, ok = two_datasets
+    out = str(tmp_path / "out")
+    argv = ["--dataset", a, "--dataset", b, "--out", out, "--stages", "gc,lp", "--epochs", "gc=1,lp=1",
+            "--batch", "16", "--val-fraction", "0.25", "--no-progress", "--threads", "2"]
+    assert T.main(argv) == 0
+    err = capsys.readouterr().err
+    lines = [json.loads(x) for x in open(os.path.join(out, "train.log"))]
+    shas = [P.file_sha256(a), P.file_sha256(b)]
+    files = lines[0]["data"]["datasets"]
+    assert [f["sha256"] for f in files] == shas and [f["episodes"] for f in files] == [4, 3]
+    assert lines[0]["data"]["dataset_sha256"] == ", ".join(shas)
+    # stage lp saw the future_ok samples only, and said how many
+    data = T.Data([a, b], 0.25, 0)
+    lp_train, lp_val = data.stage_indices("lp")
+    lp_line = [x for x in lines[1:] if x["stage"] == "lp"][0]
+    assert lp_line["samples"] == len(lp_train) < len(data.train_idx)
+    assert (f"uses {len(lp_train)} training / {len(lp_val)} validation samples with future_ok = 1 "
+            f"(of {len(data.train_idx)} / {len(data.val_idx)})") in err
+    assert f"train gc: stage 1: Goal Controller, 1 epochs of {len(data.train_idx)} samples" in err
+    card = json.load(open(os.path.join(out, "models", "gc", "card.json")))
+    assert [(f["path"], f["sha256"]) for f in card["training"]["datasets"]] == [
+        (os.path.relpath(p, REPO), s) for p, s in zip((a, b), shas)]
+    assert card["training"]["stages"]["gc"]["train_samples"] == len(data.train_idx)
+    P.load_policy(os.path.join(out, "models", "gc"), method="gc")  # the card stays valid
+    # the same output with one dataset less: refused, naming the setting and its option
+    assert T.main(argv[:2] + argv[4:]) == 1
+    err = [x for x in capsys.readouterr().err.splitlines() if x.startswith("train: error")]
+    assert len(err) == 1 and "trained with other settings (dataset_sha256 (--dataset))" in err[0], err
+    assert T.main(argv + ["--init", out]) == 1  # an --init that was not there: refused too
+    err = [x for x in capsys.readouterr().err.splitlines() if x.startswith("train: error")]
+    assert len(err) == 1 and "trained with other settings (init (--init))" in err[0], err
+
+
+def test_init_starts_every_stage_from_another_run(trained, tmp_path, capsys):
+    """--init with zero epochs of new training: the exported policies are the init's best
+    weights, and each stage's epoch-0 validation loss is the init run's best."""
+    out = str(tmp_path / "ft")
+    argv = [a if a != "gc=1,lp=1,vc=1,tc=1" else "gc=0,lp=0,vc=0,tc=0" for a in trained["argv"]]
+    argv = [a if a != trained["out"] else out for a in argv] + ["--init", trained["out"]]
+    assert T.main(argv) == 0
+    capsys.readouterr()
+    lines = [json.loads(x) for x in open(os.path.join(out, "train.log"))]
+    assert lines[0]["data"]["init"] == os.path.relpath(trained["out"], REPO)
+    assert set(lines[0]["init"]) == set(T.STAGES)
+    for name in T.STAGES:
+        old = torch.load(os.path.join(trained["out"], name, "checkpoint.pt"))["best"]
+        new = torch.load(os.path.join(out, name, "checkpoint.pt"))
+        assert new["best"]["epoch"] == 0 and new["config"]["init"]["best_epoch"] == old["epoch"]
+        for k, v in old["state"].items():
+            assert torch.equal(new["best"]["state"][k], v), (name, k)
+        zero = [x for x in lines[1:] if x["stage"] == name]
+        assert len(zero) == 1 and zero[0]["epoch"] == 0 and zero[0]["init"]
+        assert zero[0]["val_loss"] == pytest.approx(old["val"], rel=1e-6)
+    for method in P.METHODS:
+        init_card = json.load(open(os.path.join(trained["out"], "models", method, "card.json")))
+        card = json.load(open(os.path.join(out, "models", method, "card.json")))
+        ours, _ = P.load_policy(os.path.join(out, "models", method), method=method, form="stock")
+        theirs, _ = P.load_policy(os.path.join(trained["out"], "models", method), method=method, form="stock")
+        sd = theirs.state_dict()
+        assert all(torch.equal(v, sd[k]) for k, v in ours.state_dict().items()), method  # the same weights
+        assert card["training"]["init"] == os.path.relpath(trained["out"], REPO)
+        assert all("init" in st for st in card["training"]["stages"].values())
+    # a missing folder or checkpoint: one line
+    assert T.main(argv[:-1] + [str(tmp_path / "nowhere")]) == 1
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"train: error: --init {tmp_path / 'nowhere'}: no such training folder"]
+    partial = tmp_path / "partial"
+    shutil.copytree(os.path.join(trained["out"], "gc"), str(partial / "gc"))
+    assert T.main(argv[:-1] + [str(partial)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{partial / 'lp' / 'checkpoint.pt'} missing" in err[0], err
