@@ -16,7 +16,7 @@ the dataset, the three stages and TC trained from scratch. Iteration i >= 1:
 
 Resumable after a kill at any point: each phase's tool is resumable itself, and
 OUT/state.json records the phases that finished (with their wall time), so a rerun goes on
-with the first unfinished one. --ship copies the policies of the iteration that validation
+with the first unfinished one; a rerun with other settings is refused, except more epochs. --ship copies the policies of the iteration that validation
 chose (best proposed RG, then fewer C, then fewer PS) into models/.
 """
 import argparse
@@ -64,7 +64,8 @@ class Loop:
         except (OSError, ValueError) as e:
             raise DaggerError(f"{self.state_path}: unreadable ({e}); move it away to start again")
         old, new = state.get("settings", {}), self._settings()
-        changed = sorted(k for k in new if old.get(k) != new[k])
+        # more epochs may be asked for later (scripts/train continues a stage); nothing else
+        changed = sorted(k for k in new if old.get(k) != new[k] and k not in ("epochs", "finetune_epochs", "patience"))
         if changed:
             raise DaggerError(f"{self.state_path}: settings differ from the run in progress: {', '.join(changed)} "
                               f"(was {', '.join(f'{k}={old.get(k)!r}' for k in changed)}); use another --out")
@@ -74,7 +75,8 @@ class Loop:
         a = self.args
         return {"per_iteration": a.per_iteration, "beta": a.beta, "beta_decay": a.beta_decay,
                 "base_dataset": os.path.abspath(a.base_dataset) if a.base_dataset else "",
-                "epochs": a.epochs, "finetune_epochs": a.finetune_epochs, "samples_per_epoch": a.samples_per_epoch,
+                "epochs": a.epochs, "finetune_epochs": a.finetune_epochs, "patience": a.patience,
+                "samples_per_epoch": a.samples_per_epoch,
                 "learners": a.learners, "val_suites": a.val_suites}
 
     def _save_state(self):
@@ -149,6 +151,8 @@ class Loop:
             argv += ["--epochs", self.args.finetune_epochs, "--init", os.path.join(self.it_dir(i - 1), "train")]
         if self.args.samples_per_epoch:
             argv += ["--samples-per-epoch", self.args.samples_per_epoch]
+        if self.args.patience:
+            argv += ["--patience", self.args.patience]
         self.run_tool(argv, f"iteration {i}: train")
 
     def validate(self, i):
@@ -288,6 +292,7 @@ def parse_args(argv=None):
     p.add_argument("--epochs", default="gc=8,lp=6,vc=15,tc=8", help="iteration 0 (scripts/train --epochs)")
     p.add_argument("--finetune-epochs", default="gc=3,lp=3,vc=5,tc=3", help="iterations >= 1, from the previous weights")
     p.add_argument("--samples-per-epoch", default="", help="scripts/train --samples-per-epoch")
+    p.add_argument("--patience", default="", help="scripts/train --patience: stop a stage N epochs after its best")
     p.add_argument("--learners", default=",".join(LEARNERS), help="who drives the DAgger episodes")
     p.add_argument("--val-suites", default=VAL_SUITES)
     p.add_argument("--workers", type=int, default=2)

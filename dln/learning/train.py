@@ -318,7 +318,7 @@ def run_stage(stage, data, cfg, out_dir, log, progress=True):
                              f"use --restart {stage.name} or another --out")
         stage.module.load_state_dict(ckpt["state"])
         opt.load_state_dict(ckpt["optimizer"])
-        if ckpt["epoch"] >= cfg["epochs"]:
+        if _complete(ckpt, cfg):
             print(f"train {stage.name}: done ({ckpt['epoch']} epochs, best epoch {ckpt['best']['epoch']} "
                   f"val {ckpt['best']['val']:.5f}), skipped", file=sys.stderr, flush=True)
             return ckpt
@@ -333,6 +333,11 @@ def run_stage(stage, data, cfg, out_dir, log, progress=True):
         _epoch_zero(stage, ckpt, cfg, val_idx, opt, ckpt_path, log)
         plot_curves(out_dir)
     for epoch in range(ckpt["epoch"] + 1, cfg["epochs"] + 1):
+        if _complete(ckpt, cfg):
+            print(f"train {stage.name}: converged: no better validation loss in the {cfg['patience']} epochs "
+                  f"after epoch {ckpt['best']['epoch']} (val {ckpt['best']['val']:.5f}); stopped after epoch "
+                  f"{ckpt['epoch']}", file=sys.stderr, flush=True)
+            break
         t0 = time.time()
         rng = np.random.default_rng(cfg["seed"] * 1000 + epoch)
         idx = rng.permutation(stage.train_idx)
@@ -394,6 +399,13 @@ def _epoch_zero(stage, ckpt, cfg, val_idx, opt, ckpt_path, log):
     _save_atomic(ckpt, ckpt_path)
 
 
+def _complete(ckpt, cfg):
+    """A stage is done after cfg's epochs, or earlier when --patience is set and the best
+    validation loss is that many epochs old (the convergence rule)."""
+    patience = cfg.get("patience", 0)
+    return ckpt["epoch"] >= cfg["epochs"] or bool(patience and ckpt["epoch"] - ckpt["best"]["epoch"] >= patience)
+
+
 def _finished(out_dir, name, cfg):
     """The checkpoint of a stage already trained with these settings, else None."""
     import torch
@@ -401,12 +413,13 @@ def _finished(out_dir, name, cfg):
     if not os.path.exists(path):
         return None
     ckpt = torch.load(path)
-    return ckpt if not _changed(ckpt["config"], cfg) and ckpt["epoch"] >= cfg["epochs"] else None
+    return ckpt if not _changed(ckpt["config"], cfg) and _complete(ckpt, cfg) else None
 
 
 def _changed(old, new):
-    """Settings that differ, except the epoch count (raising it resumes training)."""
-    return sorted(k for k in set(old) | set(new) if k != "epochs" and old.get(k) != new.get(k))
+    """Settings that differ, except when to stop (the epoch count and the patience: raising
+    them resumes training)."""
+    return sorted(k for k in set(old) | set(new) if k not in ("epochs", "patience") and old.get(k) != new.get(k))
 
 
 OPTION_OF = {"dataset_sha256": "--dataset", "init": "--init", "samples_per_epoch": "--samples-per-epoch",
@@ -531,6 +544,8 @@ def parse_args(argv=None):
                    "'--export models' replaces the shipped weights")
     p.add_argument("--stages", default=",".join(STAGES), help="subset of gc,lp,vc,tc (lp needs gc, vc needs lp)")
     p.add_argument("--epochs", default="", help="per stage, e.g. gc=6,lp=20 (defaults %s)" % DEFAULT_EPOCHS)
+    p.add_argument("--patience", default="", help="per stage, e.g. gc=5: stop a stage once its validation loss "
+                   "has not improved for that many epochs (0 = run every epoch; default 0)")
     p.add_argument("--samples-per-epoch", default="", help="per stage, 0 = all (defaults %s)" % DEFAULT_SAMPLES)
     p.add_argument("--odom-dropout", type=float, default=0.5,
                    help="stage lp: fraction of training samples with the odometry input set to (0, 0) "
@@ -621,7 +636,7 @@ def _init_states(init_dir, stages):
     return out
 
 
-def _stage_cfg(name, args, epochs, samples, dataset_id, init):
+def _stage_cfg(name, args, epochs, samples, dataset_id, init, patience=None):
     cfg = {"epochs": epochs[name], "samples_per_epoch": samples[name], "batch": args.batch, "lr": args.lr,
            "seed": args.seed, "val_fraction": args.val_fraction, "val_max": args.val_max,
            "dataset_sha256": dataset_id, "limit_episodes": args.limit_episodes}
@@ -629,6 +644,8 @@ def _stage_cfg(name, args, epochs, samples, dataset_id, init):
         cfg["odom_dropout"] = args.odom_dropout  # absent when 0: older checkpoints still resume
     if name in init:
         cfg["init"] = init[name][1]  # absent without --init, for the same reason
+    if patience and patience.get(name):
+        cfg["patience"] = patience[name]
     return cfg
 
 
@@ -663,6 +680,7 @@ def _main(args):
             raise TrainError(f"--stages: unknown stage {s!r} (expected {', '.join(STAGES)})")
     epochs = _per_stage(args.epochs, DEFAULT_EPOCHS, "epochs")
     samples = _per_stage(args.samples_per_epoch, DEFAULT_SAMPLES, "samples-per-epoch")
+    patience = _per_stage(args.patience, {s: 0 for s in STAGES}, "patience")
     paths = _dataset_paths(args)
     init = _init_states(args.init, stages)
     torch.set_num_threads(max(1, args.threads))
@@ -697,7 +715,7 @@ def _main(args):
             if os.path.exists(path):
                 ckpts[name] = torch.load(path)
             continue
-        cfg = _stage_cfg(name, args, epochs, samples, dataset_id, init)
+        cfg = _stage_cfg(name, args, epochs, samples, dataset_id, init, patience)
         need = {"lp": "gc", "vc": "lp"}.get(name)
         if need:
             if need not in ckpts:

@@ -435,3 +435,23 @@ def test_init_starts_every_stage_from_another_run(trained, tmp_path, capsys):
     assert T.main(argv[:-1] + [str(partial)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"{partial / 'lp' / 'checkpoint.pt'} missing" in err[0], err
+
+
+def test_patience_stops_a_stage_whose_validation_loss_stopped_falling(samples, tmp_path, capsys):
+    data = str(tmp_path / "tiny.h5")
+    _tiny_dataset(samples, data)
+    out = str(tmp_path / "out")
+    # lr 0.5 makes the validation loss worse after the first steps: with patience 2 the stage
+    # stops 2 epochs after its best one instead of running all 12
+    argv = ["--dataset", data, "--out", out, "--stages", "tc", "--epochs", "tc=12", "--patience", "tc=2",
+            "--lr", "0.5", "--batch", "16", "--val-fraction", "0.25", "--no-progress", "--no-export", "--threads", "2"]
+    assert T.main(argv) == 0
+    ckpt = torch.load(os.path.join(out, "tc", "checkpoint.pt"))
+    assert ckpt["epoch"] == ckpt["best"]["epoch"] + 2 < 12
+    assert "converged" in capsys.readouterr().err
+    # a rerun counts the stage as done; more patience resumes it (not a changed setting)
+    assert T.main(argv) == 0
+    assert torch.load(os.path.join(out, "tc", "checkpoint.pt"))["epoch"] == ckpt["epoch"]
+    more = [a if a != "tc=2" else "tc=3" for a in argv]
+    assert T.main(more) == 0
+    assert torch.load(os.path.join(out, "tc", "checkpoint.pt"))["epoch"] >= ckpt["epoch"] + 1
