@@ -90,9 +90,21 @@ class SimContract(unittest.TestCase):
             steps = [b - a for a, b in zip(stamps, stamps[1:])]
             for step in steps:
                 self.assertAlmostEqual(step, CONTROL_PERIOD, places=6, msg=collector.sub.name)
-        # The same tick carries the same stamp on each topic.
-        scan_stamps = {m.header.stamp for m in self.scan.msgs}
-        self.assertTrue(scan_stamps & {m.header.stamp for m in self.odom.msgs})
+        # The same tick carries the same stamp on each topic: a scan received now has an
+        # odometry message of its stamp. (The collected windows need not overlap: each holds
+        # the first 60 messages after its own subscription connected, and under load those can
+        # be more than 60 ticks apart.)
+        odom_stamps = []
+        sub = rospy.Subscriber("odom", Odometry, lambda m: odom_stamps.append(m.header.stamp), queue_size=100)
+        try:
+            rospy.sleep(0.5)   # sim time: the odometry subscription is connected by then
+            scan = rospy.wait_for_message("scan", LaserScan, timeout=10.0)
+            deadline = rospy.Time.now() + rospy.Duration(5.0)
+            while not (odom_stamps and odom_stamps[-1] >= scan.header.stamp) and rospy.Time.now() < deadline:
+                rospy.sleep(0.1)
+            self.assertIn(scan.header.stamp, odom_stamps)
+        finally:
+            sub.unregister()
 
     def test_tf_tree_is_complete(self):
         # A scan (and below, a state) sent now, not one of the collected ones: those can be
