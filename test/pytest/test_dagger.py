@@ -166,3 +166,24 @@ def test_dagger_episode_labels_every_tick(tmp_path):
     assert any(m.reason == "mixing" for m in labels)
     # the two controllers disagree somewhere: the expert's answers are its own
     assert any(abs(m.learner_v - m.expert_v) > 1e-3 or abs(m.learner_w - m.expert_w) > 1e-3 for m in labels)
+
+
+def test_phase_commands_use_validation_scenarios_and_fresh_training_ranges(tmp_path, monkeypatch):
+    loop = L.Loop(L.parse_args(["--out", str(tmp_path), "--val-suites", "E1", "--per-iteration", "30"]))
+    calls = []
+    monkeypatch.setattr(L.Loop, "run_tool", lambda self, argv, what: calls.append(argv))
+    loop.collect(2)
+    # each learner drives its own third of fresh E4 training scenarios, beta 0.5 * 0.5
+    assert [a[a.index("--policy") + 1] for a in calls] == ["proposed", "gc", "tc"]
+    assert [a[a.index("--offset") + 1] for a in calls] == ["30", "40", "50"]
+    assert {a[a.index("--beta") + 1] for a in calls} == {"0.2500"}
+    assert all(a[a.index("--models") + 1] == loop.models(1) and a[a.index("--suites") + 1] == "E4" for a in calls)
+    calls.clear()
+    loop.validate(1)
+    (argv,) = calls
+    assert argv[argv.index("--split") + 1] == "val" and argv[argv.index("--suites") + 1] == "E1"
+    assert argv[argv.index("--models") + 1] == loop.models(1)
+    # the validation scenarios are generated once and copied where scripts/evaluate looks
+    cached = sorted(os.listdir(tmp_path / "val_scenarios"))
+    assert cached == [f"E1_val_{k:05d}.yaml" for k in range(20)]
+    assert sorted(os.listdir(os.path.join(loop.it_dir(1), "val", "scenarios"))) == cached
