@@ -104,6 +104,20 @@ uint64_t pathCost(const CostGrid& g, const std::vector<Cell>& path, const Dijkst
   return total;
 }
 
+// A path from start to goal of 8-connected steps over traversable cells.
+::testing::AssertionResult connectedPath(const CostGrid& g, const std::vector<Cell>& path, const Cell& start,
+                                         const Cell& goal) {
+  if (path.empty()) return ::testing::AssertionFailure() << "no path";
+  if (!(path.front() == start) || !(path.back() == goal))
+    return ::testing::AssertionFailure() << "the path does not run from start to goal";
+  for (size_t i = 1; i < path.size(); ++i) {
+    if (std::abs(path[i].x - path[i - 1].x) > 1 || std::abs(path[i].y - path[i - 1].y) > 1)
+      return ::testing::AssertionFailure() << "step " << i << " jumps";
+    if (!g.traversable(path[i])) return ::testing::AssertionFailure() << "step " << i << " is not traversable";
+  }
+  return ::testing::AssertionSuccess();
+}
+
 DijkstraConfig plainDijkstra() { return DijkstraConfig{}; }
 
 DijkstraConfig towardsGoal() {
@@ -173,18 +187,8 @@ TEST(Dijkstra, PathIsConnectedTraversableAndOptimal) {
         EXPECT_TRUE(path.empty());
         continue;
       }
-      ASSERT_FALSE(path.empty());
-      EXPECT_EQ(path.front(), (Cell{0, 0}));
-      EXPECT_EQ(path.back(), goal);
-      uint32_t total = 0;
-      for (size_t i = 1; i < path.size(); ++i) {
-        const int dx = path[i].x - path[i - 1].x, dy = path[i].y - path[i - 1].y;
-        ASSERT_LE(std::abs(dx), 1);
-        ASSERT_LE(std::abs(dy), 1);
-        ASSERT_TRUE(g.traversable(path[i]));
-        total += dj.edgeWeight(g, path[i], dx && dy);
-      }
-      EXPECT_EQ(total, ctc[g.index(goal)]);
+      ASSERT_TRUE(connectedPath(g, path, {0, 0}, goal));
+      EXPECT_EQ(pathCost(g, path, dj), ctc[g.index(goal)]);
       ++planned;
     }
   }
@@ -208,14 +212,7 @@ TEST(Dijkstra, AStarFindsThePathCostOfDijkstraOnRandomGrids) {
         EXPECT_TRUE(b.empty());
         continue;
       }
-      ASSERT_FALSE(a.empty());
-      EXPECT_EQ(a.front(), (Cell{0, 0}));
-      EXPECT_EQ(a.back(), goal);
-      for (size_t i = 1; i < a.size(); ++i) {
-        ASSERT_LE(std::abs(a[i].x - a[i - 1].x), 1);
-        ASSERT_LE(std::abs(a[i].y - a[i - 1].y), 1);
-        ASSERT_TRUE(g.traversable(a[i]));
-      }
+      ASSERT_TRUE(connectedPath(g, a, {0, 0}, goal));
       EXPECT_EQ(pathCost(g, a, astar), ctc[g.index(goal)]) << "seed " << seed;
       EXPECT_EQ(pathCost(g, b, dijkstra), ctc[g.index(goal)]) << "seed " << seed;
       EXPECT_LE(astar.lastExpanded(), dijkstra.lastExpanded());
@@ -283,14 +280,7 @@ TEST(Dijkstra, AStarOnALowerBoundGridFindsThePathCostOfDijkstra) {
         EXPECT_TRUE(a.empty());
         continue;
       }
-      ASSERT_FALSE(a.empty());
-      EXPECT_EQ(a.front(), (Cell{0, 0}));
-      EXPECT_EQ(a.back(), goal);
-      for (size_t i = 1; i < a.size(); ++i) {
-        ASSERT_LE(std::abs(a[i].x - a[i - 1].x), 1);
-        ASSERT_LE(std::abs(a[i].y - a[i - 1].y), 1);
-        ASSERT_TRUE(grid.traversable(a[i]));
-      }
+      ASSERT_TRUE(connectedPath(grid, a, {0, 0}, goal));
       EXPECT_EQ(pathCost(grid, a, astar), ctc[grid.index(goal)]) << "seed " << seed;
       // the same goal on the same lower grid: the cost-to-go is kept
       const size_t fields = astar.fieldsComputed();
