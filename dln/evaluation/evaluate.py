@@ -271,7 +271,7 @@ def main(argv=None):
                         "(the paper's plan once on the static map); docs/planner.md")
     p.add_argument("--episode-timeout", type=float, default=300.0, help="wall seconds before a worker counts as hung")
     args = p.parse_args(argv)
-    from tqdm import tqdm
+    from dln.progress import bar as progress_bar
     from dln.worlds import map_search
     for d in map_search.split_dirs(args.map_dir):
         if not os.path.isdir(d):
@@ -310,7 +310,7 @@ def main(argv=None):
           f"already done, {len(todo)} to run with {args.workers} workers -> {out}", flush=True)
     index, writer = open_index(index_path, rows)
     t0 = time.time()
-    bar = tqdm(total=len(todo), unit="ep", dynamic_ncols=True, file=sys.stderr)
+    bar = progress_bar(total=len(todo), unit="ep")
     try:
         groups, map_names = {}, {}
         for method, (suite, name, path, map_yaml) in todo:

@@ -945,7 +945,7 @@ def _label_warning(path, episodes, topic):
 
 def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=False, progress=None, outcomes=None):
     """Converts ``bags`` into ``out``. Returns (exit status, summary dict)."""
-    from tqdm import tqdm
+    from dln.progress import bar as progress_bar
     started = time.time()
     rows_index = []
     tmp = out + ".partial"
@@ -957,8 +957,7 @@ def convert(bags, out, spec, topics, index_path=None, cmd_mode="auto", debug=Fal
     single = len(bags) == 1
     ok_bags = 0
     try:
-        for path in tqdm(bags, desc="build_dataset", unit="bag", file=sys.stderr, disable=progress,
-                         dynamic_ncols=True):
+        for path in progress_bar(bags, desc="build_dataset", unit="bag", disable=progress):
             name = os.path.basename(path)
             t0 = time.time()
             row = {"bag": name, "path": path, "status": "converted", "reason": "", "samples": 0, "episodes": 0,

@@ -304,7 +304,7 @@ def run_stage(stage, data, cfg, out_dir, log, progress=True):
     """Trains `stage` for cfg['epochs'], resuming from OUT/STAGE/checkpoint.pt. Returns the
     checkpoint dict (with 'best')."""
     import torch
-    from tqdm import tqdm
+    from dln.progress import bar as progress_bar
     stage_dir = os.path.join(out_dir, stage.name)
     os.makedirs(stage_dir, exist_ok=True)
     ckpt_path = os.path.join(stage_dir, "checkpoint.pt")
@@ -346,8 +346,8 @@ def run_stage(stage, data, cfg, out_dir, log, progress=True):
         batches = [idx[s:s + cfg["batch"]] for s in range(0, len(idx), cfg["batch"])]
         stage.train_mode(True)
         running, seen = 0.0, 0
-        bar = tqdm(batches, desc=f"{stage.name} {epoch}/{cfg['epochs']}", unit="batch", leave=False,
-                   disable=not progress, file=sys.stderr, dynamic_ncols=True)
+        bar = progress_bar(batches, desc=f"{stage.name} {epoch}/{cfg['epochs']}", unit="batch", leave=False,
+                           disable=not progress)
         for part in bar:
             loss = stage.loss_fn(np.sort(part), True)
             if not torch.isfinite(loss):

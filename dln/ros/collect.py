@@ -127,6 +127,7 @@ def main():
         worker_args += ["--controller", "dagger", "--dagger-policy", args.policy, "--model-dir", model_dir,
                         *[a for item in dagger_params for a in ("--dagger-param", item)]]
     from tqdm import tqdm
+    from dln.progress import bar as progress_bar
 
     out = os.path.abspath(args.out)
     bag_dir = os.path.join(out, "bags")
@@ -215,7 +216,7 @@ def main():
     try:
         if not queue:
             return 0
-        bar = tqdm(total=len(queue), unit="ep", dynamic_ncols=True, file=sys.stderr)
+        bar = progress_bar(total=len(queue), unit="ep")
         # The worker gives up on an episode after episode_timeout itself; silence past that
         # plus a grace period means it is hung.
         run_tasks([with_bag(t) for t in queue],
