@@ -9,5 +9,6 @@ float64 learner_v      # m/s
 float64 learner_w      # rad/s
 float64 expert_v       # m/s
 float64 expert_w       # rad/s
+float64 robot_v        # m/s, the robot's measured forward speed at the tick (odom); NaN before the first odom
 uint8 driver           # LEARNER or EXPERT: whose command went to cmd_vel
-string reason          # why the expert drives: "mixing" (beta), "stalled", "" when the learner drives
+string reason          # why the expert drives: "mixing" (beta), "stalled", "pinned", "" when the learner drives

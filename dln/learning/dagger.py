@@ -7,7 +7,12 @@ over for `segment` seconds of simulated time:
   that the expert drives a fraction `beta` of the time on average (Ross et al.'s beta_i);
 - when the learner is stuck ("stalled"): it has commanded less than `stall_speed` for
   `stall_time` seconds while the expert would have moved (HG-DAgger's takeover when the
-  novice gets into trouble, with a rule instead of a human).
+  novice gets into trouble, with a rule instead of a human);
+- when the robot is pinned ("pinned"): the learner has commanded at least 2 `stall_speed` for
+  `stall_time` seconds while the robot's measured speed stayed below `stall_speed`, i.e. it
+  pushes against an obstacle it touched. Plain cloning has no example of this state (the
+  expert never touches anything), and a learner that keeps pushing is not slow by its
+  commands, so the stall rule alone would never hand it over.
 
 Why segments and not tick-wise mixing: the local planner's label is the robot's motion over
 the next 5 s. Inside an expert segment that started from a state the learner drove into, the
@@ -71,28 +76,37 @@ class Takeover:
         self.until = -math.inf        # the current takeover's end (s)
         self.reason = ""
         self.slow_since = None        # first tick of the learner's current slow stretch
+        self.pinned_since = None      # first tick of pushing without moving
         self.counts = {LEARNER: 0, EXPERT: 0}
 
-    def decide(self, t, learner, expert):
-        """(driver, reason) for the tick at time t (s); learner and expert are (v, w)."""
+    def decide(self, t, learner, expert, speed=None):
+        """(driver, reason) for the tick at time t (s); learner and expert are (v, w); speed is
+        the robot's measured forward speed (m/s), None when unknown (then no pinned rule)."""
         c = self.config
         if t < self.until - 1e-9:
             return self._count(EXPERT, self.reason)
         slow = abs(learner[0]) < c.stall_speed and abs(expert[0]) >= 2.0 * c.stall_speed
-        if not slow:
-            self.slow_since = None
-        elif self.slow_since is None:
-            self.slow_since = t
-        if self.slow_since is not None and t - self.slow_since >= c.stall_time - 1e-9:
-            return self._start(t, "stalled")
+        self.slow_since = self._since(self.slow_since, slow, t)
+        pinned = speed is not None and abs(speed) < c.stall_speed and abs(learner[0]) >= 2.0 * c.stall_speed
+        self.pinned_since = self._since(self.pinned_since, pinned, t)
+        for since, reason in ((self.slow_since, "stalled"), (self.pinned_since, "pinned")):
+            if since is not None and t - since >= c.stall_time - 1e-9:
+                return self._start(t, reason)
         if self.rng.random() < c.hazard():
             return self._start(t, "mixing")
         return self._count(LEARNER, "")
 
+    @staticmethod
+    def _since(since, now, t):
+        """The start of a stretch of ticks where `now` holds (None once it does not)."""
+        if not now:
+            return None
+        return t if since is None else since
+
     def _start(self, t, reason):
         self.until = t + self.config.segment
         self.reason = reason
-        self.slow_since = None
+        self.slow_since = self.pinned_since = None
         return self._count(EXPERT, reason)
 
     def _count(self, driver, reason):

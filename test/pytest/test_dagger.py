@@ -3,6 +3,7 @@
 the shipped proposed policy drives, navstack_node's expert answers beside it,
 dagger_mux_node executes one of them) whose bag is checked tick by tick."""
 import csv
+import math
 import json
 import os
 import subprocess
@@ -44,6 +45,26 @@ def test_a_stalled_learner_hands_over_for_one_segment():
 def test_no_stall_when_the_expert_would_wait_too():
     t = G.Takeover(G.TakeoverConfig(beta=0.0))
     assert {d for d, _ in drive(t, 300, learner=STOPPED, expert=STOPPED)} == {G.LEARNER}
+
+
+def test_a_learner_pushing_without_moving_hands_over():
+    # commands 0.4 m/s, the robot measures 0 (against an obstacle): pinned after 2 s, even
+    # though the expert would also drive forward and the stall rule sees no slow command
+    t = G.Takeover(G.TakeoverConfig(beta=0.0, stall_time=2.0, segment=10.0))
+    out = [t.decide(0.1 * k, MOVING, MOVING, speed=0.0) for k in range(150)]
+    assert [d for d, _ in out[:20]] == [G.LEARNER] * 20
+    assert out[20] == (G.EXPERT, "pinned") and {d for d, _ in out[20:120]} == {G.EXPERT}
+
+
+def test_no_pinned_takeover_while_the_robot_moves_or_its_speed_is_unknown():
+    t = G.Takeover(G.TakeoverConfig(beta=0.0, stall_time=2.0))
+    # accelerating from rest: slow for 1 s, then moving; and pushing with no odometry yet
+    speeds = [0.0] * 10 + [0.3] * 290
+    assert {t.decide(0.1 * k, MOVING, MOVING, speed=v)[0] for k, v in enumerate(speeds)} == {G.LEARNER}
+    assert {d for d, _ in drive(G.Takeover(G.TakeoverConfig(beta=0.0)), 300)} == {G.LEARNER}
+    # a learner that turns on the spot (v 0) is not pinned
+    t = G.Takeover(G.TakeoverConfig(beta=0.0))
+    assert {t.decide(0.1 * k, (0.0, 0.8), STOPPED, speed=0.0)[0] for k in range(300)} == {G.LEARNER}
 
 
 def test_mixing_gives_beta_on_average_in_whole_segments():
@@ -151,6 +172,8 @@ def test_dagger_episode_labels_every_tick(tmp_path):
         labels = [m for _, m, _ in bag.read_messages(["/dagger/label"])]
         cmds = [m for _, m, _ in bag.read_messages(["/cmd_vel"])]
         states = [m for _, m, _ in bag.read_messages(["/sim/state"])]
+        odom_v = {round(m.header.stamp.to_sec(), 3): m.twist.twist.linear.x
+                  for _, m, _ in bag.read_messages(["/odom"])}
     ticks = int(row["ticks"])
     # one label per tick answered, each stamped with its tick, in order
     stamps = [m.header.stamp.to_sec() for m in labels]
@@ -161,6 +184,12 @@ def test_dagger_episode_labels_every_tick(tmp_path):
     for label, cmd in zip(labels, cmds):
         v, w = (label.expert_v, label.expert_w) if label.driver == label.EXPERT else (label.learner_v, label.learner_w)
         assert (cmd.linear.x, cmd.angular.z) == (v, w)
+    # the pinned rule sees the robot's measured speed: each label's robot_v is an odometry
+    # reading of the episode, the robot moved, and only the ticks before the first odom lack it
+    speeds = [m.robot_v for m in labels if math.isfinite(m.robot_v)]
+    assert len(speeds) >= len(labels) - 2 and max(speeds) > 0.2
+    odom_values = set(odom_v.values())
+    assert all(v in odom_values for v in speeds)
     drivers = [m.driver for m in labels]
     assert G.EXPERT in drivers and G.LEARNER in drivers   # beta 0.5 over a whole episode
     assert any(m.reason == "mixing" for m in labels)
