@@ -2,9 +2,10 @@
 
 Iteration 0 is plain cloning: the expert's demonstrations (scripts/collect, or --base-dataset),
 the dataset, the three stages and TC trained from scratch. Iteration i >= 1:
-  1. collect  each learner (proposed, GC, TC) drives its own share of fresh E4 training
-              scenarios, the expert answering every tick beside it and taking over for
-              segments (beta_i of the time by mixing, and whenever the learner stalls):
+  1. collect  each learner (proposed, GC, TC) drives its own share of fresh training
+              scenarios (--collect-suites, default E4), the expert answering every tick
+              beside it and taking over for segments (beta_i of the time by mixing, and
+              whenever the learner stalls or is pinned):
               scripts/collect --method dagger
   2. dataset  the new bags -> OUT/iter_i/dataset.h5 (every episode, reached or not)
   3. train    every stage on all datasets so far (aggregation), initialised from iteration
@@ -120,15 +121,31 @@ class Loop:
         if i == 0:
             self.run_tool([tool, "--out", demos, "--workers", str(self.args.workers)], "iteration 0: collect")
             return
+        from dln.worlds import generator
         learners = self.args.learners.split(",")
+        suites = self.collect_suites(i).split(",")
         share = self.args.per_iteration // len(learners)
         for k, learner in enumerate(learners):
-            # fresh E4 training scenarios for every iteration and learner (E4 has 1,364)
-            offset = ((i - 1) * self.args.per_iteration + k * share) % 1364
-            self.run_tool([tool, "--method", "dagger", "--policy", learner, "--models", self.models(i - 1),
-                           "--beta", f"{self.beta(i):.4f}", "--dagger-param", f"seed={i}", "--suites", "E4",
-                           "--offset", str(offset), "--limit", str(share), "--workers", str(self.args.workers),
-                           "--out", demos], f"iteration {i}: collect ({learner} drives)")
+            for suite in suites:
+                # fresh training scenarios of each suite for every iteration and learner
+                offset = ((i - 1) * self.args.per_iteration + k * share) % len(generator.suite_seeds(suite, "train"))
+                self.run_tool([tool, "--method", "dagger", "--policy", learner, "--models", self.models(i - 1),
+                               "--beta", f"{self.beta(i):.4f}", "--dagger-param", f"seed={i}", "--suites", suite,
+                               "--offset", str(offset), "--limit", str(max(1, share // len(suites))),
+                               "--workers", str(self.args.workers), "--out", demos],
+                              f"iteration {i}: collect ({learner} drives, {suite})")
+
+    def collect_suites(self, i):
+        """The training suites iteration i collects on: --collect-suites when the iteration
+        starts, kept in state.json so that a resumed iteration goes on with the same ones."""
+        chosen = self.state.setdefault("collect_suites", {})
+        if str(i) not in chosen:
+            chosen[str(i)] = self.args.collect_suites
+            self._save_state()
+        elif chosen[str(i)] != self.args.collect_suites:
+            log(f"iteration {i}: collecting on {chosen[str(i)]} as it started (not --collect-suites "
+                f"{self.args.collect_suites})")
+        return chosen[str(i)]
 
     def build(self, i):
         demos = os.path.join(self.it_dir(i), "demos")
@@ -294,6 +311,9 @@ def parse_args(argv=None):
     p.add_argument("--samples-per-epoch", default="", help="scripts/train --samples-per-epoch")
     p.add_argument("--patience", default="", help="scripts/train --patience: stop a stage N epochs after its best")
     p.add_argument("--learners", default=",".join(LEARNERS), help="who drives the DAgger episodes")
+    p.add_argument("--collect-suites", default="E4",
+                   help="training suites the learners drive in iterations >= 1, each learner's share split "
+                        "evenly (E1-E4, R4); may change between iterations, each keeps the suites it started with")
     p.add_argument("--val-suites", default=VAL_SUITES)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--ship", nargs="?", const=os.path.join(REPO, "models"), default=None, metavar="DIR",
@@ -303,6 +323,13 @@ def parse_args(argv=None):
         p.error("--iterations must be >= 0 and --per-iteration >= 1")
     if not (0.0 <= args.beta <= 1.0) or not (0.0 <= args.beta_decay <= 1.0):
         p.error("--beta and --beta-decay must be in [0, 1]")
+    from dln.worlds import generator
+    for suite in args.collect_suites.split(","):
+        try:
+            if not generator.suite_seeds(suite, "train"):
+                p.error(f"--collect-suites: {suite} has no training scenarios")
+        except KeyError as e:
+            p.error(f"--collect-suites: {e.args[0]}")
     bad = [m for m in args.learners.split(",") if m not in LEARNERS]
     if bad:
         p.error(f"--learners: unknown {', '.join(bad)} (of {', '.join(LEARNERS)})")

@@ -207,6 +207,21 @@ def test_phase_commands_use_validation_scenarios_and_fresh_training_ranges(tmp_p
     assert [a[a.index("--offset") + 1] for a in calls] == ["30", "40", "50"]
     assert {a[a.index("--beta") + 1] for a in calls} == {"0.2500"}
     assert all(a[a.index("--models") + 1] == loop.models(1) and a[a.index("--suites") + 1] == "E4" for a in calls)
+    # another suite list applies from the next iteration on; an iteration keeps its own
+    calls.clear()
+    loop = L.Loop(L.parse_args(["--out", str(tmp_path), "--val-suites", "E1", "--per-iteration", "30",
+                                "--collect-suites", "E4,R4"]))
+    loop.collect(2)
+    assert [a[a.index("--suites") + 1] for a in calls] == ["E4"] * 3
+    calls.clear()
+    loop.collect(3)
+    assert [(a[a.index("--policy") + 1], a[a.index("--suites") + 1], a[a.index("--offset") + 1],
+             a[a.index("--limit") + 1]) for a in calls] == [
+        ("proposed", "E4", "60", "5"), ("proposed", "R4", "60", "5"), ("gc", "E4", "70", "5"),
+        ("gc", "R4", "70", "5"), ("tc", "E4", "80", "5"), ("tc", "R4", "80", "5")]
+    for bad in ("E9", "V7"):
+        with pytest.raises(SystemExit):
+            L.parse_args(["--collect-suites", f"E4,{bad}"])
     calls.clear()
     loop.validate(1)
     (argv,) = calls
