@@ -97,8 +97,13 @@ class SimContract(unittest.TestCase):
         odom_stamps = []
         sub = rospy.Subscriber("odom", Odometry, lambda m: odom_stamps.append(m.header.stamp), queue_size=100)
         try:
-            rospy.sleep(0.5)   # sim time: the odometry subscription is connected by then
-            scan = rospy.wait_for_message("scan", LaserScan, timeout=10.0)
+            rospy.sleep(0.5)   # sim time: the odometry subscription is usually connected by then
+            # under load it may connect later than a scan subscription: take a scan of a tick
+            # the odometry subscription has seen or passed
+            for _ in range(50):
+                scan = rospy.wait_for_message("scan", LaserScan, timeout=10.0)
+                if odom_stamps and scan.header.stamp >= odom_stamps[0]:
+                    break
             deadline = rospy.Time.now() + rospy.Duration(5.0)
             while not (odom_stamps and odom_stamps[-1] >= scan.header.stamp) and rospy.Time.now() < deadline:
                 rospy.sleep(0.1)
