@@ -17,7 +17,8 @@ the dataset, the three stages and TC trained from scratch. Iteration i >= 1:
 
 Resumable after a kill at any point: each phase's tool is resumable itself, and
 OUT/state.json records the phases that finished (with their wall time), so a rerun goes on
-with the first unfinished one; a rerun with other settings is refused, except more epochs. --ship copies the policies of the iteration that validation
+with the first unfinished one; a rerun with other settings is refused, except more epochs (or a
+fine-tuning rate for the training phases not yet done). --ship copies the policies of the iteration that validation
 chose (best proposed RG, then fewer C, then fewer PS) into models/.
 """
 import argparse
@@ -165,7 +166,8 @@ class Loop:
         if i == 0:
             argv += ["--epochs", self.args.epochs]
         else:
-            argv += ["--epochs", self.args.finetune_epochs, "--init", os.path.join(self.it_dir(i - 1), "train")]
+            argv += ["--epochs", self.args.finetune_epochs, "--init", os.path.join(self.it_dir(i - 1), "train"),
+                     "--lr", repr(self.args.finetune_lr)]
         if self.args.samples_per_epoch:
             argv += ["--samples-per-epoch", self.args.samples_per_epoch]
         if self.args.patience:
@@ -308,6 +310,9 @@ def parse_args(argv=None):
     p.add_argument("--base-dataset", default=None, help="iteration 0's dataset instead of collecting and building it")
     p.add_argument("--epochs", default="gc=8,lp=6,vc=15,tc=8", help="iteration 0 (scripts/train --epochs)")
     p.add_argument("--finetune-epochs", default="gc=3,lp=3,vc=5,tc=3", help="iterations >= 1, from the previous weights")
+    p.add_argument("--finetune-lr", type=float, default=1e-4,
+                   help="Adam's learning rate for iterations >= 1 (iteration 0 trains at scripts/train's 1e-3); "
+                        "a fresh optimiser at the full rate first moves the weights away from their optimum")
     p.add_argument("--samples-per-epoch", default="", help="scripts/train --samples-per-epoch")
     p.add_argument("--patience", default="", help="scripts/train --patience: stop a stage N epochs after its best")
     p.add_argument("--learners", default=",".join(LEARNERS), help="who drives the DAgger episodes")
@@ -319,6 +324,8 @@ def parse_args(argv=None):
     p.add_argument("--ship", nargs="?", const=os.path.join(REPO, "models"), default=None, metavar="DIR",
                    help="copy the policies of the iteration validation chose into DIR (default models/) and stop")
     args = p.parse_args(argv)
+    if not args.finetune_lr > 0:
+        p.error("--finetune-lr must be > 0")
     if args.iterations < 0 or args.per_iteration < 1:
         p.error("--iterations must be >= 0 and --per-iteration >= 1")
     if not (0.0 <= args.beta <= 1.0) or not (0.0 <= args.beta_decay <= 1.0):

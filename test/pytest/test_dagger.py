@@ -231,3 +231,24 @@ def test_phase_commands_use_validation_scenarios_and_fresh_training_ranges(tmp_p
     cached = sorted(os.listdir(tmp_path / "val_scenarios"))
     assert cached == [f"E1_val_{k:05d}.yaml" for k in range(20)]
     assert sorted(os.listdir(os.path.join(loop.it_dir(1), "val", "scenarios"))) == cached
+
+
+def test_train_commands_aggregate_and_fine_tune_at_the_lower_rate(tmp_path, monkeypatch):
+    loop = L.Loop(L.parse_args(["--out", str(tmp_path), "--finetune-lr", "2e-4"]))
+    calls = []
+    monkeypatch.setattr(L.Loop, "run_tool", lambda self, argv, what: calls.append(argv))
+    with pytest.raises(L.DaggerError, match="missing dataset of iteration 0"):
+        loop.train(1)
+    for k in (0, 1):
+        os.makedirs(loop.it_dir(k), exist_ok=True)
+        open(loop.dataset(k), "w").close()
+    loop.train(0)
+    loop.train(1)
+    first, second = calls
+    # iteration 0 from scratch at scripts/train's own rate; iteration 1 on both datasets, from 0's weights
+    assert "--init" not in first and "--lr" not in first
+    assert second[second.index("--dataset") + 1] == f"{loop.dataset(0)},{loop.dataset(1)}"
+    assert second[second.index("--init") + 1] == os.path.join(loop.it_dir(0), "train")
+    assert float(second[second.index("--lr") + 1]) == 2e-4
+    with pytest.raises(SystemExit):
+        L.parse_args(["--finetune-lr", "0"])
