@@ -294,10 +294,34 @@ class Loop:
             tmp = target + ".partial"
             shutil.rmtree(tmp, ignore_errors=True)
             shutil.copytree(os.path.join(self.models(i), m), tmp)
+            self._sign_card(os.path.join(tmp, "card.json"), i)
             shutil.rmtree(target, ignore_errors=True)
             os.replace(tmp, target)
         log(f"shipped iteration {i} (chosen on the validation scenarios) to {dest}")
         return 0
+
+
+    def _sign_card(self, card_path, i):
+        """Adds to a shipped card the DAgger iterations its weights come from and the
+        validation scores that chose them (the training block already names the datasets)."""
+        with open(card_path) as f:
+            card = json.load(f)
+        rows = {r["iteration"]: r for r in (self.row(k) for k in range(i + 1) if self.done(k, "validate"))}
+        card["dagger"] = {
+            "iteration": i,
+            "chosen_on": f"validation suites {self.args.val_suites} (split val): best proposed RG, "
+                         "then fewer C, then fewer PS",
+            "validation": {m: {k: rows[i].get(f"{m}_{k}") for k in ("rg_pct", "c", "ps")} for m in LEARNERS},
+            "iterations": [{"iteration": k, "beta": round(self.beta(k), 4),
+                            "collect_suites": "expert demonstrations" if k == 0 else
+                            self.state.get("collect_suites", {}).get(str(k), "E4"),
+                            "dataset": os.path.relpath(self.dataset(k), REPO),
+                            "new_samples": rows[k]["new_samples"] if k in rows else None}
+                           for k in range(i + 1)],
+        }
+        with open(card_path, "w") as f:
+            json.dump(card, f, indent=2, sort_keys=True)
+            f.write("\n")
 
 
 def parse_args(argv=None):

@@ -252,3 +252,26 @@ def test_train_commands_aggregate_and_fine_tune_at_the_lower_rate(tmp_path, monk
     assert float(second[second.index("--lr") + 1]) == 2e-4
     with pytest.raises(SystemExit):
         L.parse_args(["--finetune-lr", "0"])
+
+
+def test_ship_copies_the_chosen_iteration_and_names_it_in_the_cards(tmp_path):
+    loop = L.Loop(L.parse_args(["--out", str(tmp_path / "run"), "--iterations", "2"]))
+    for i, rg in enumerate((5, 8, 7)):
+        fake_iteration(loop, i, {"proposed": rg, "gc": 4, "tc": 5}, 1, 1, 100)
+        for m in L.LEARNERS:
+            os.makedirs(os.path.join(loop.models(i), m))
+            with open(os.path.join(loop.models(i), m, "card.json"), "w") as f:
+                json.dump({"method": m, "weights_of": i}, f)
+    dest = tmp_path / "models"
+    os.makedirs(dest / "gc")
+    (dest / "gc" / "old.pt").write_text("the previous policy")
+    loop.ship(str(dest))
+    for m in L.LEARNERS:
+        card = json.load(open(dest / m / "card.json"))
+        assert card["weights_of"] == 1 and card["dagger"]["iteration"] == 1
+        assert [k["iteration"] for k in card["dagger"]["iterations"]] == [0, 1]
+        assert card["dagger"]["iterations"][1]["beta"] == 0.5
+    assert card["dagger"]["validation"]["proposed"]["rg_pct"] == 80.0
+    assert not (dest / "gc" / "old.pt").exists() and not (dest / "gc.partial").exists()
+    # the exported cards themselves are left as they were
+    assert "dagger" not in json.load(open(os.path.join(loop.models(1), "tc", "card.json")))
