@@ -26,6 +26,8 @@ import math
 import random
 import zlib
 
+from dln.learning import recovery
+
 LEARNER, EXPERT = 0, 1
 
 
@@ -37,8 +39,8 @@ class DaggerConfigError(ValueError):
 class TakeoverConfig:
     beta: float = 0.5            # mean fraction of time the expert drives by mixing, [0, 1]
     segment: float = 10.0        # s of simulated time an expert takeover lasts
-    stall_time: float = 2.0      # s the learner may command < stall_speed while the expert would move
-    stall_speed: float = 0.05    # m/s
+    stall_time: float = recovery.PINNED_TIME     # s the learner may command < stall_speed while the expert would move
+    stall_speed: float = recovery.PINNED_SPEED   # m/s
     tick: float = 0.1            # s between control ticks (the hazard's step)
     seed: int = 0                # with the episode's goal, seeds the mixing draws
 

@@ -10,7 +10,10 @@ tested without ROS:
   tracker has reported before) gives (0, 0), with the reason;
 - within ``goal_tolerance`` of the goal: (0, 0), reason ``goal``;
 - lidar NaN (dropout) and +inf (no return) read as the clip range, -inf (too close) as 0,
-  in ``features.lidar_input``.
+  in ``features.lidar_input``;
+- pushed against an obstacle without moving (the policy commands speed, odometry reads
+  none, for 2 s), the robot backs up and turns to the plan before the policy drives again
+  (``dln.learning.recovery``; reasons ``recovery: ...``).
 """
 import dataclasses
 import math
@@ -23,6 +26,7 @@ from dln import REPO
 from dln.robot import robot
 from dln.learning import features as F
 from dln.learning import policy as P
+from dln.learning import recovery as R
 
 ATTENTION_NAMES = ("a_g", "a_r", "a_h", "a_o", "b_l", "b_r", "b_g")   # proposed: a over 4 features, b over 3
 
@@ -33,6 +37,7 @@ class SafetyConfig:
     max_w: float = dataclasses.field(default_factory=lambda: robot().max_angular_speed)   # rad/s
     max_input_age: float = 0.5    # s: older inputs stop the robot
     goal_tolerance: float = 0.4   # m: stop this close to the goal (reached: config/robot.yaml's goal_tolerance)
+    recovery: R.RecoveryConfig = R.RecoveryConfig()   # backing out when pinned (dln/learning/recovery.py)
 
 
 @dataclasses.dataclass
@@ -49,7 +54,7 @@ class Scan:
 class Decision:
     v: float
     w: float
-    reason: str                               # "ok", "goal", "stale ...", "no ...", "non-finite output"
+    reason: str                               # "ok", "goal", "stale ...", "no ...", "non-finite output", "recovery: ..."
     local_plan: Optional[np.ndarray] = None   # [5, 4] robot frame at the tick (proposed only)
     attention: Optional[dict] = None          # a_g a_r a_h a_o b_l b_r b_g (proposed only)
 
@@ -79,11 +84,13 @@ class DeepNavigator:
         self.module, self.card = P.load_policy(self.model_dir, self.spec, method=method, frozen=True, form=form)
         self.people = F.PeopleHistory(self.spec)
         self.people_seen = False
+        self.recovery = R.Recovery(self.safety.recovery)
         self.outside_beams = None  # model beams outside the sensor's field of view (warn once)
 
     def reset(self):
-        """A new episode or goal: forget the people."""
+        """A new episode or goal: forget the people and any recovery under way."""
         self.people.reset()
+        self.recovery = R.Recovery(self.safety.recovery)
         self.people_seen = False
 
     def update_people(self, stamp: float, people_odom: Sequence[Tuple[int, float, float]]):
@@ -120,6 +127,16 @@ class DeepNavigator:
         if goal_map is not None and math.hypot(goal_map[0] - robot_map[0], goal_map[1] - robot_map[1]) \
                 <= self.safety.goal_tolerance:
             return Decision(0.0, 0.0, "goal")
+        def bearing():
+            return R.plan_bearing(plan_map, robot_map, self.safety.recovery.plan_lookahead)
+
+        def rear_min():
+            return _rear_min(scan, self.safety.recovery.rear_angle)
+
+        if self.recovery.active:
+            rec = self.recovery.step(now, 0.0, odom_vw[0], bearing, rear_min)
+            if rec is not None:
+                return Decision(*rec)
         ranges, outside = F.lidar_input(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min,
                                         scan.range_max, self.spec, return_outside=True)
         self.outside_beams = outside
@@ -147,4 +164,20 @@ class DeepNavigator:
             decision.local_plan = out[1][0].numpy().astype(np.float64)
             a, b = out[2][0].tolist(), out[3][0].tolist()
             decision.attention = dict(zip(ATTENTION_NAMES, a + b))
+        rec = self.recovery.step(now, decision.v, odom_vw[0], bearing, rear_min)
+        if rec is not None:
+            decision.v, decision.w, decision.reason = rec
         return decision
+
+
+def _rear_min(scan: Scan, rear_angle: float) -> float:
+    """The smallest range among the beams whose bearing is at least rear_angle off the
+    heading (NaN ignored, -inf read as 0, nothing there: inf)."""
+    n = len(scan.ranges)
+    if n == 0:
+        return math.inf
+    bearings = scan.angle_min + scan.angle_increment * np.arange(n)
+    r = np.asarray(scan.ranges, dtype=np.float64)[np.abs(bearings) >= rear_angle]
+    r = np.where(np.isneginf(r), 0.0, r)
+    r = r[np.isfinite(r) & (r >= scan.range_min)] if len(r) else r
+    return float(r.min()) if len(r) else math.inf

@@ -201,7 +201,9 @@ class Worker:
             if dagger_policy not in DEEP_METHODS:
                 raise StackError(f"unknown dagger policy {dagger_policy!r} ({', '.join(DEEP_METHODS)})")
             stamped = {"publish_stamped": "true"}
-            self._deep_node(dagger_policy, model_dir, lockstep, policy_form, controller_cpus, stamped,
+            # the learner's own recovery off: its pinned states are the expert's to label
+            self._deep_node(dagger_policy, model_dir, lockstep, policy_form, controller_cpus,
+                            {**stamped, "recovery": "false"},
                             {"cmd_vel": "learner/cmd_vel", "cmd_vel/stamped": "learner/cmd_vel/stamped"})
             self.stack.node("navstack", "navstack_node", {"mode": "expert", **stamped, **(navstack_params or {})},
                             remaps={"cmd_vel": "expert/cmd_vel", "cmd_vel/stamped": "expert/cmd_vel/stamped"})
