@@ -12,7 +12,9 @@ below PINNED_SPEED. Then the node, instead of the policy:
 2. turns in place towards the global plan, at `turn_speed`, until the plan's point
    `plan_lookahead` ahead lies within `turn_tolerance` of the heading (at most `turn_time`);
 
-then hands back to the policy. ROS-free: times in seconds of the caller's clock.
+then hands back to the policy. After `max_recoveries` for one goal the policy is left alone:
+where backing out does not free the robot, each new approach is one more collision.
+ROS-free: times in seconds of the caller's clock.
 """
 import dataclasses
 import math
@@ -39,6 +41,7 @@ class RecoveryConfig:
     turn_tolerance: float = 0.5          # rad
     turn_time: float = 5.0               # s at most
     plan_lookahead: float = 1.0          # m along the plan from its point nearest the robot
+    max_recoveries: int = 3              # per goal
 
     def __post_init__(self):
         for name in ("pinned_speed", "pinned_time", "backup_speed", "backup_time", "rear_clearance",
@@ -46,6 +49,8 @@ class RecoveryConfig:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0.0:
                 raise RecoveryConfigError(f"recovery {name}: {v!r} must be a number > 0")
+        if not isinstance(self.max_recoveries, int) or self.max_recoveries < 0:
+            raise RecoveryConfigError(f"recovery max_recoveries: {self.max_recoveries!r} must be an integer >= 0")
 
 
 def plan_bearing(plan_xy, robot_pose, lookahead: float) -> Optional[float]:
@@ -88,7 +93,7 @@ class Recovery:
         odometry's forward speed; bearing: returns plan_bearing(); rear_min: returns the
         smallest rear-most range (m, inf when none). The last two are called only when needed."""
         c = self.config
-        if not c.enabled:
+        if not c.enabled or (self.phase is None and self.count >= c.max_recoveries):
             return None
         if self.phase == "backup":
             if now - self.since < c.backup_time and rear_min() > c.rear_clearance:

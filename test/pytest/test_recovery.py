@@ -65,6 +65,18 @@ def test_a_blocked_rear_turns_instead_and_stops_backing_up():
     assert not rec.active
 
 
+def test_at_most_max_recoveries_per_goal():
+    rec = R.Recovery(R.RecoveryConfig(max_recoveries=2))
+    t, started, backing = 0.0, 0, False
+    for _ in range(200):                     # pinned for 20 s: the policy pushes whenever it drives
+        r = rec.step(t, 0.4, 0.0, lambda: 0.0, FREE[1])
+        started += r is not None and r[2] == "recovery: backing up" and not backing
+        backing = r is not None and r[2] == "recovery: backing up"
+        t += 0.1
+    assert rec.count == 2 and started == 2 and not rec.active
+    assert R.Recovery(R.RecoveryConfig(max_recoveries=0)).step(5.0, 0.4, 0.0, *FREE) is None
+
+
 def test_the_turn_is_bounded_in_time():
     rec = R.Recovery()
     assert run(rec, 0.0, 2.1, 0.4, 0.0)[-1][2] == "recovery: backing up"
@@ -81,7 +93,8 @@ def test_plan_bearing():
     assert R.plan_bearing([], (0.0, 0.0, 0.0), 1.0) is None
 
 
-@pytest.mark.parametrize("field,value", [("backup_time", 0.0), ("turn_speed", float("nan")), ("pinned_time", -1.0)])
+@pytest.mark.parametrize("field,value", [("backup_time", 0.0), ("turn_speed", float("nan")), ("pinned_time", -1.0),
+                                         ("max_recoveries", -1), ("max_recoveries", 1.5)])
 def test_bad_config_names_the_field(field, value):
     with pytest.raises(R.RecoveryConfigError, match=field):
         R.RecoveryConfig(**{field: value})
