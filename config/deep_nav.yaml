@@ -8,6 +8,6 @@ map_frame: map
 tf_wait: 1.0              # wall s to wait for map -> odom at a stamp
 threads: 1                # torch threads of the policy
 watchdog_rate: 50.0       # Hz, free-running only
-recovery: true            # pinned against an obstacle: back up, turn to the plan (dln/learning/recovery.py)
+recovery: false           # true: pinned against an obstacle, back up and turn to the plan (decision 0028)
 publish_stamped: false    # also cmd_vel/stamped (TwistStamped, the tick's stamp), for dagger_mux_node
 marker_period: 0.5        # s of stamps between deep_nav/markers messages

@@ -11,8 +11,8 @@ tested without ROS:
 - within ``goal_tolerance`` of the goal: (0, 0), reason ``goal``;
 - lidar NaN (dropout) and +inf (no return) read as the clip range, -inf (too close) as 0,
   in ``features.lidar_input``;
-- pushed against an obstacle without moving (the policy commands speed, odometry reads
-  none, for 2 s), the robot backs up and turns to the plan before the policy drives again
+- with the recovery enabled (off by default), pushed against an obstacle without moving
+  (the policy commands speed, odometry reads none, for 2 s), the robot backs up and turns to the plan before the policy drives again
   (``dln.learning.recovery``; reasons ``recovery: ...``).
 """
 import dataclasses

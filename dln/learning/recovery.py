@@ -30,7 +30,7 @@ class RecoveryConfigError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class RecoveryConfig:
-    enabled: bool = True
+    enabled: bool = False                # the node's ~recovery
     pinned_speed: float = PINNED_SPEED   # m/s
     pinned_time: float = PINNED_TIME     # s
     backup_speed: float = 0.15           # m/s backwards

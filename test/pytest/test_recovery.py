@@ -13,6 +13,7 @@ from dln.learning import policy as P
 from dln.learning import recovery as R
 
 SPEC = F.FeatureSpec()
+ON = R.RecoveryConfig(enabled=True)
 FREE = (lambda: 1.0, lambda: math.inf)   # the plan 1 rad to the left, nothing behind
 
 
@@ -24,7 +25,7 @@ def run(rec, t0, t1, policy_v, measured_v, bearing=FREE[0], rear=FREE[1], dt=0.1
 
 
 def test_pushing_without_moving_backs_up_then_turns_to_the_plan_then_hands_back():
-    rec = R.Recovery(R.RecoveryConfig(turn_tolerance=0.3))
+    rec = R.Recovery(R.RecoveryConfig(enabled=True, turn_tolerance=0.3))
     assert run(rec, 0.0, 1.9, 0.4, 0.0) == [None] * 19          # under PINNED_TIME: the policy drives
     v, w, why = rec.step(2.0, 0.4, 0.0, *FREE)
     assert (v, w, why) == (-0.15, 0.0, "recovery: backing up") and rec.count == 1
@@ -39,34 +40,34 @@ def test_pushing_without_moving_backs_up_then_turns_to_the_plan_then_hands_back(
 
 
 def test_no_recovery_while_the_robot_moves_slowly_or_the_policy_waits():
-    rec = R.Recovery()
+    rec = R.Recovery(ON)
     assert set(run(rec, 0.0, 10.0, 0.4, 0.06)) == {None}    # slow but moving
     assert set(run(rec, 10.0, 20.0, 0.09, 0.0)) == {None}   # commanding under 2 x PINNED_SPEED: waiting
     assert set(run(rec, 20.0, 30.0, 0.4, -0.0) [:19]) == {None}
     # pushing interrupted by one moving tick starts the watch again
-    rec = R.Recovery()
+    rec = R.Recovery(ON)
     seq = run(rec, 0.0, 1.5, 0.4, 0.0) + [rec.step(1.5, 0.4, 0.2, *FREE)] + run(rec, 1.6, 3.5, 0.4, 0.0)
     assert set(seq) == {None}
     assert R.Recovery(R.RecoveryConfig(enabled=False)).step(9.0, 0.4, 0.0, *FREE) is None
 
 
 def test_a_blocked_rear_turns_instead_and_stops_backing_up():
-    rec = R.Recovery()
+    rec = R.Recovery(ON)
     run(rec, 0.0, 2.0, 0.4, 0.0)
     assert rec.step(2.0, 0.4, 0.0, FREE[0], lambda: 0.2) == (0.0, 0.6, "recovery: turning to the plan")
-    rec = R.Recovery()
+    rec = R.Recovery(ON)
     run(rec, 0.0, 2.0, 0.4, 0.0)
     assert rec.step(2.0, 0.4, 0.0, *FREE)[0] == -0.15
     assert rec.step(2.1, 0.0, -0.15, FREE[0], lambda: 0.25)[2] == "recovery: turning to the plan"
     # nowhere to back up and already facing the plan: one stopped tick, then the policy
-    rec = R.Recovery()
+    rec = R.Recovery(ON)
     run(rec, 0.0, 2.0, 0.4, 0.0)
     assert rec.step(2.0, 0.4, 0.0, lambda: 0.0, lambda: 0.1) == (0.0, 0.0, "recovery: no way out")
     assert not rec.active
 
 
 def test_at_most_max_recoveries_per_goal():
-    rec = R.Recovery(R.RecoveryConfig(max_recoveries=2))
+    rec = R.Recovery(R.RecoveryConfig(enabled=True, max_recoveries=2))
     t, started, backing = 0.0, 0, False
     for _ in range(200):                     # pinned for 20 s: the policy pushes whenever it drives
         r = rec.step(t, 0.4, 0.0, lambda: 0.0, FREE[1])
@@ -74,11 +75,11 @@ def test_at_most_max_recoveries_per_goal():
         backing = r is not None and r[2] == "recovery: backing up"
         t += 0.1
     assert rec.count == 2 and started == 2 and not rec.active
-    assert R.Recovery(R.RecoveryConfig(max_recoveries=0)).step(5.0, 0.4, 0.0, *FREE) is None
+    assert R.Recovery(R.RecoveryConfig(enabled=True, max_recoveries=0)).step(5.0, 0.4, 0.0, *FREE) is None
 
 
 def test_the_turn_is_bounded_in_time():
-    rec = R.Recovery()
+    rec = R.Recovery(ON)
     assert run(rec, 0.0, 2.1, 0.4, 0.0)[-1][2] == "recovery: backing up"
     steps = run(rec, 2.1, 12.0, 0.0, 0.0, bearing=lambda: 3.0)
     turning = [s for s in steps if s is not None and s[2].startswith("recovery: turning")]
@@ -129,7 +130,7 @@ def _tick(nav, t, odom_v, rear=4.0, plan_behind=True):
 
 
 def test_deep_navigator_backs_out_of_a_pinned_state(forward_policy):
-    nav = D.DeepNavigator("tc", forward_policy)
+    nav = D.DeepNavigator("tc", forward_policy, D.SafetyConfig(recovery=ON))
     ds = [_tick(nav, 10.0 + 0.1 * k, 0.0) for k in range(60)]
     reasons = [d.reason for d in ds]
     assert reasons[:20] == ["ok"] * 20 and ds[0].v > 2 * R.PINNED_SPEED and ds[0].w == pytest.approx(0.0, abs=0.05)
@@ -138,9 +139,9 @@ def test_deep_navigator_backs_out_of_a_pinned_state(forward_policy):
     assert reasons[35] == "recovery: turning to the plan" and ds[35].w > 0.0
     nav.reset()                                                # a new goal ends a recovery
     assert _tick(nav, 20.0, 0.0).reason == "ok" and nav.recovery.count == 0
-    off = D.DeepNavigator("tc", forward_policy, D.SafetyConfig(recovery=R.RecoveryConfig(enabled=False)))
+    off = D.DeepNavigator("tc", forward_policy)                # the default: off
     assert {_tick(off, 10.0 + 0.1 * k, 0.0).reason for k in range(40)} == {"ok"}
     # a wall behind: no backing up, it turns at once
-    nav = D.DeepNavigator("tc", forward_policy)
+    nav = D.DeepNavigator("tc", forward_policy, D.SafetyConfig(recovery=ON))
     ds = [_tick(nav, 10.0 + 0.1 * k, 0.0, rear=0.2) for k in range(22)]
     assert ds[20].reason == "recovery: turning to the plan" and ds[20].v == 0.0
