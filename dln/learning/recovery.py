@@ -65,8 +65,8 @@ def plan_bearing(plan_xy, robot_pose, lookahead: float) -> Optional[float]:
         if math.hypot(px - x, py - y) >= lookahead:
             target = (px, py)
             break
-    return math.atan2(math.sin(math.atan2(target[1] - y, target[0] - x) - yaw),
-                      math.cos(math.atan2(target[1] - y, target[0] - x) - yaw))
+    off = math.atan2(target[1] - y, target[0] - x) - yaw
+    return math.atan2(math.sin(off), math.cos(off))
 
 
 class Recovery:
@@ -79,8 +79,8 @@ class Recovery:
 
     def reset(self):
         self.phase = None       # None (the policy drives), "backup", "turn"
-        self.since = None       # start of pushing without moving, or of the phase
-        self.pushing_since = None
+        self.since = None       # start of the phase
+        self.pushing_since = None   # start of pushing without moving
 
     @property
     def active(self) -> bool:
