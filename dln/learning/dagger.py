@@ -89,7 +89,7 @@ class Takeover:
             return self._count(EXPERT, self.reason)
         slow = abs(learner[0]) < c.stall_speed and abs(expert[0]) >= 2.0 * c.stall_speed
         self.slow_since = self._since(self.slow_since, slow, t)
-        pinned = speed is not None and abs(speed) < c.stall_speed and abs(learner[0]) >= 2.0 * c.stall_speed
+        pinned = speed is not None and recovery.pushing(abs(learner[0]), speed, c.stall_speed)
         self.pinned_since = self._since(self.pinned_since, pinned, t)
         for since, reason in ((self.slow_since, "stalled"), (self.pinned_since, "pinned")):
             if since is not None and t - since >= c.stall_time - 1e-9:

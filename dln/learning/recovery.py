@@ -24,6 +24,11 @@ PINNED_SPEED = 0.05   # m/s: measured below this while commanding 2x it counts a
 PINNED_TIME = 2.0     # s of pushing without moving
 
 
+def pushing(commanded_v: float, measured_v: float, pinned_speed: float = PINNED_SPEED) -> bool:
+    """The pinned rule's tick: commanding at least 2 pinned_speed, measured under it."""
+    return commanded_v >= 2.0 * pinned_speed and abs(measured_v) < pinned_speed
+
+
 class RecoveryConfigError(ValueError):
     pass
 
@@ -105,8 +110,7 @@ class Recovery:
                 return 0.0, math.copysign(c.turn_speed, b), "recovery: turning to the plan"
             self.reset()
             return None
-        pushing = policy_v >= 2.0 * c.pinned_speed and abs(measured_v) < c.pinned_speed
-        if not pushing:
+        if not pushing(policy_v, measured_v, c.pinned_speed):
             self.pushing_since = None
             return None
         if self.pushing_since is None:
