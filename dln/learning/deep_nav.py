@@ -178,6 +178,5 @@ def _rear_min(scan: Scan, rear_angle: float) -> float:
         return math.inf
     bearings = scan.angle_min + scan.angle_increment * np.arange(n)
     r = np.asarray(scan.ranges, dtype=np.float64)[np.abs(bearings) >= rear_angle]
-    r = np.where(np.isneginf(r), 0.0, r)
-    r = r[np.isfinite(r) & (r >= scan.range_min)]
+    r = np.concatenate([r[np.isfinite(r) & (r >= scan.range_min)], np.zeros(int(np.isneginf(r).sum()))])
     return float(r.min()) if len(r) else math.inf

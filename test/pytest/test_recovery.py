@@ -145,3 +145,15 @@ def test_deep_navigator_backs_out_of_a_pinned_state(forward_policy):
     nav = D.DeepNavigator("tc", forward_policy, D.SafetyConfig(recovery=ON))
     ds = [_tick(nav, 10.0 + 0.1 * k, 0.0, rear=0.2) for k in range(22)]
     assert ds[20].reason == "recovery: turning to the plan" and ds[20].v == 0.0
+
+
+def test_rear_min_reads_minus_inf_as_touching_and_ignores_nan():
+    n = SPEC.beams
+    bearings = SPEC.angle_min + SPEC.angle_increment * np.arange(n)
+    ranges = np.full(n, 4.0)
+    rear = np.flatnonzero(np.abs(bearings) >= 2.0)
+    ranges[rear[0]], ranges[rear[1]] = np.nan, 1.5
+    scan = D.Scan(ranges, SPEC.angle_min, SPEC.angle_increment, 0.05, 25.0, 0.0)
+    assert D._rear_min(scan, 2.0) == 1.5
+    ranges[rear[2]] = -np.inf
+    assert D._rear_min(scan, 2.0) == 0.0
