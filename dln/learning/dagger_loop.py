@@ -283,7 +283,10 @@ class Loop:
         return max(rows, key=lambda r: (r.get("proposed_rg_pct", -1), -r.get("proposed_c", 0),
                                         -r.get("proposed_ps", 0)))["iteration"]
 
-    def ship(self, dest):
+    def ship(self, dest, restock=True):
+        """Copies the chosen iteration's policies into dest and signs their cards; with restock,
+        each stock policy.pt is rebuilt from the accelerated form's weights (policy.restock), so
+        both shipped forms compute the network that the validation measured."""
         i = self.best()
         for m in LEARNERS:
             src = os.path.join(self.models(i), m)
@@ -295,11 +298,25 @@ class Loop:
             shutil.rmtree(tmp, ignore_errors=True)
             shutil.copytree(os.path.join(self.models(i), m), tmp)
             self._sign_card(os.path.join(tmp, "card.json"), i)
+            if restock:
+                self._restock(tmp, m)
             shutil.rmtree(target, ignore_errors=True)
             os.replace(tmp, target)
         log(f"shipped iteration {i} (chosen on the validation scenarios) to {dest}")
         return 0
 
+
+    @staticmethod
+    def _restock(folder, method):
+        import numpy as np
+        from dln.learning import policy
+        samples = dict(np.load(os.path.join(REPO, "test", "pytest", "data", "policy_samples.npz")))
+        try:
+            card = policy.restock(folder, samples)
+        except policy.ModelError as e:
+            raise DaggerError(str(e))
+        log(f"{method}: stock form rebuilt from the accelerated one; the forms differ by "
+            f"{card['forms_max_abs_diff']:.2g} at most on {card['parity_samples']} recorded samples")
 
     def _sign_card(self, card_path, i):
         """Adds to a shipped card the DAgger iterations its weights come from and the

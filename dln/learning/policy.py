@@ -250,20 +250,44 @@ def export(model, method: str, out_dir: str, samples: Dict[str, np.ndarray], car
     return write_forms(trained, accelerated, method, out_dir, args, card, "the trained float32 weights")
 
 
+STOCK_FROM_ACCELERATED = ("the accelerated form's weights widened to float32 (int8 dequantized, float16 widened, "
+                          "Winograd filters transformed back)")
+
+
 def upgrade_v1(model_dir: str, samples: Dict[str, np.ndarray], spec: F.FeatureSpec = None) -> dict:
     """A version-1 folder (policy.pt = the accelerated form only) -> version 2: the accelerated
     file becomes policy_accelerated.pt and a stock policy.pt is made from its weights
     (deploy.stock_from_deployed; the trained float32 weights are not in a version-1 folder)."""
+    return _stock_from_accelerated(model_dir, samples, spec, version=1)
+
+
+def restock(model_dir: str, samples: Dict[str, np.ndarray], spec: F.FeatureSpec = None) -> dict:
+    """A version-2 folder: rebuilds policy.pt from policy_accelerated.pt's weights, so that the
+    stock form computes the network that runs (and was measured) where the kernels load, not
+    the trained float32 weights before quantization. The accelerated file and every other card
+    field (training, dagger) stay as they are; the parity figures are measured on `samples`."""
+    return _stock_from_accelerated(model_dir, samples, spec, version=CARD_VERSION)
+
+
+def _stock_from_accelerated(model_dir, samples, spec, version):
     import torch
     from dln.learning import deploy
     spec = spec or F.FeatureSpec()
     card_path = os.path.join(model_dir, CARD_FILE)
-    with open(card_path) as f:
-        card = json.load(f)
-    if card.get("card_version") != 1:
-        raise ModelError(f"{card_path}: card_version {card.get('card_version')}: only version 1 is upgraded")
-    path = os.path.join(model_dir, card["file"])
-    if file_sha256(path) != card["file_sha256"]:
+    try:
+        with open(card_path) as f:
+            card = json.load(f)
+    except (OSError, ValueError) as e:
+        raise ModelError(f"{card_path}: unreadable model card ({e})")
+    if card.get("card_version") != version:
+        raise ModelError(f"{card_path}: card_version {card.get('card_version')}: this step takes version {version}")
+    entry = card if version == 1 else card.get("accelerated") or {}
+    if "file" not in entry or "file_sha256" not in entry:
+        raise ModelError(f"{card_path}: no accelerated file named")
+    path = os.path.join(model_dir, entry["file"])
+    if not os.path.exists(path):
+        raise ModelError(f"{path}: TorchScript file missing (named by {card_path})")
+    if file_sha256(path) != entry["file_sha256"]:
         raise ModelError(f"{path}: SHA-256 differs from its card's file_sha256 (file replaced or damaged)")
     _require_ops()
     method = card["method"]
@@ -273,10 +297,8 @@ def upgrade_v1(model_dir: str, samples: Dict[str, np.ndarray], spec: F.FeatureSp
     args = input_tensors(method, samples)
     for key in ("file", "file_sha256", "file_bytes"):
         card.pop(key, None)
-    card = write_forms(stock, accelerated, method, model_dir, args, card,
-                       "the accelerated form's weights widened to float32 (int8 dequantized, float16 widened, "
-                       "Winograd filters transformed back)", existing_accelerated=path)
-    return card
+    return write_forms(stock, accelerated, method, model_dir, args, card, STOCK_FROM_ACCELERATED,
+                       existing_accelerated=path)
 
 
 def read_card(model_dir: str) -> dict:
@@ -395,21 +417,26 @@ def eager_from_scripted(scripted, method: str, spec: F.FeatureSpec = None):
 
 
 def main(argv=None):
-    """python3 -m dln.learning.policy upgrade FOLDER...: version-1 policy folders -> version 2."""
+    """python3 -m dln.learning.policy upgrade|restock FOLDER...: version-1 policy folders ->
+    version 2; or a version-2 folder's stock form rebuilt from its accelerated form."""
     import argparse
     import sys
     ap = argparse.ArgumentParser(prog="python3 -m dln.learning.policy")
     sub = ap.add_subparsers(dest="command", required=True)
     up = sub.add_parser("upgrade", help="add the stock form to version-1 policy folders (card version 2)")
-    up.add_argument("folders", nargs="+")
-    up.add_argument("--samples", default=None, help="an .npz of network inputs for the parity figures "
-                    "(default: test/pytest/data/policy_samples.npz)")
+    re_ = sub.add_parser("restock", help="rebuild a version-2 folder's stock policy.pt from the accelerated "
+                         "form's weights (the network that runs where the kernels load)")
+    for p in (up, re_):
+        p.add_argument("folders", nargs="+")
+        p.add_argument("--samples", default=None, help="an .npz of network inputs for the parity figures "
+                       "(default: test/pytest/data/policy_samples.npz)")
     args = ap.parse_args(argv)
     from dln import REPO
     samples = dict(np.load(args.samples or os.path.join(REPO, "test", "pytest", "data", "policy_samples.npz")))
+    step = upgrade_v1 if args.command == "upgrade" else restock
     for folder in args.folders:
         try:
-            card = upgrade_v1(folder, samples)
+            card = step(folder, samples)
         except ModelError as e:
             print(f"policy: error: {e}", file=sys.stderr)
             return 2

@@ -265,7 +265,7 @@ def test_ship_copies_the_chosen_iteration_and_names_it_in_the_cards(tmp_path):
     dest = tmp_path / "models"
     os.makedirs(dest / "gc")
     (dest / "gc" / "old.pt").write_text("the previous policy")
-    loop.ship(str(dest))
+    loop.ship(str(dest), restock=False)   # fake cards; restock is tested on real policies
     for m in L.LEARNERS:
         card = json.load(open(dest / m / "card.json"))
         assert card["weights_of"] == 1 and card["dagger"]["iteration"] == 1

@@ -211,6 +211,39 @@ def test_stock_and_accelerated_forms_agree_on_recorded_samples(samples, method):
 FORMS_TOLERANCE = 1e-3
 
 
+def test_restock_rebuilds_the_stock_form_from_the_accelerated_weights(tmp_path, samples):
+    """policy restock: a lost policy.pt comes back from policy_accelerated.pt's weights and agrees
+    with it within FORMS_TOLERANCE; the accelerated file and the card's training and dagger
+    blocks stay; a version-1 card or a damaged accelerated file is one line naming the file."""
+    import json
+    import shutil
+    src = os.path.join(REPO, "models", "gc")
+    folder = str(tmp_path / "gc")
+    shutil.copytree(src, folder)
+    before = json.load(open(os.path.join(folder, P.CARD_FILE)))
+    os.remove(os.path.join(folder, P.POLICY_FILE))
+    card = P.restock(folder, samples)
+    assert card["stock"]["source"] == P.STOCK_FROM_ACCELERATED
+    assert card["accelerated"]["file_sha256"] == before["accelerated"]["file_sha256"]
+    assert P.file_sha256(os.path.join(folder, P.ACCELERATED_FILE)) == before["accelerated"]["file_sha256"]
+    assert card["training"] == before["training"] and card.get("dagger") == before.get("dagger")
+    stock, loaded = P.load_policy(folder, method="gc", form="stock")
+    accelerated, _ = P.load_policy(folder, method="gc", form="accelerated")
+    args = P.input_tensors("gc", samples)
+    with torch.no_grad():
+        diff = P.max_abs_diff(stock(*args), accelerated(*args))
+    assert 0 < diff <= FORMS_TOLERANCE and abs(diff - loaded["forms_max_abs_diff"]) <= 1e-6
+    with open(os.path.join(folder, P.ACCELERATED_FILE), "ab") as f:
+        f.write(b"x")
+    with pytest.raises(P.ModelError, match="policy_accelerated.pt: SHA-256 differs"):
+        P.restock(folder, samples)
+    card["card_version"] = 1
+    with open(os.path.join(folder, P.CARD_FILE), "w") as f:
+        json.dump(card, f)
+    with pytest.raises(P.ModelError, match="card.json: card_version 1: this step takes version 2"):
+        P.restock(folder, samples)
+
+
 def test_stock_file_loads_on_plain_torch_without_the_project(tmp_path):
     """torch.jit.load in a process that has neither dln nor the kernel library, outside the repository."""
     code = ("import torch\n"
