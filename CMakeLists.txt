@@ -1,6 +1,6 @@
 # deep_local_nav: plain CMake, no catkin. ROS and ODE come from pkg-config.
 cmake_minimum_required(VERSION 3.16)
-project(deep_local_nav VERSION 0.12.0 LANGUAGES CXX)
+project(deep_local_nav VERSION 0.13.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <package format="2">
   <name>deep_local_nav</name>
-  <version>0.12.0</version>
+  <version>0.13.0</version>
   <description>Deep local trajectory replanning and control for robot navigation (Pokle et al., ICRA 2019): simulator, planners, learned controllers, evaluation.</description>
   <maintainer email="dev@deep-local-nav.invalid">deep_local_nav developers</maintainer>
   <license>BSD-3-Clause</license>
