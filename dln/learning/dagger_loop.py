@@ -305,14 +305,11 @@ class Loop:
         log(f"shipped iteration {i} (chosen on the validation scenarios) to {dest}")
         return 0
 
-
     @staticmethod
     def _restock(folder, method):
-        import numpy as np
         from dln.learning import policy
-        samples = dict(np.load(os.path.join(REPO, "test", "pytest", "data", "policy_samples.npz")))
         try:
-            card = policy.restock(folder, samples)
+            card = policy.restock(folder, policy.recorded_samples())
         except policy.ModelError as e:
             raise DaggerError(str(e))
         log(f"{method}: stock form rebuilt from the accelerated one; the forms differ by "

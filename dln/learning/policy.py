@@ -416,6 +416,13 @@ def eager_from_scripted(scripted, method: str, spec: F.FeatureSpec = None):
     return model.eval()
 
 
+def recorded_samples(path: Optional[str] = None) -> Dict[str, np.ndarray]:
+    """Network inputs for parity figures: `path` (an .npz), by default the 64 recorded samples
+    of real episodes in test/pytest/data/policy_samples.npz."""
+    from dln import REPO
+    return dict(np.load(path or os.path.join(REPO, "test", "pytest", "data", "policy_samples.npz")))
+
+
 def main(argv=None):
     """python3 -m dln.learning.policy upgrade|restock FOLDER...: version-1 policy folders ->
     version 2; or a version-2 folder's stock form rebuilt from its accelerated form."""
@@ -431,8 +438,7 @@ def main(argv=None):
         p.add_argument("--samples", default=None, help="an .npz of network inputs for the parity figures "
                        "(default: test/pytest/data/policy_samples.npz)")
     args = ap.parse_args(argv)
-    from dln import REPO
-    samples = dict(np.load(args.samples or os.path.join(REPO, "test", "pytest", "data", "policy_samples.npz")))
+    samples = recorded_samples(args.samples)
     step = upgrade_v1 if args.command == "upgrade" else restock
     for folder in args.folders:
         try:
