@@ -837,6 +837,72 @@ TEST(Dwa, SocialPatienceGetsPastAPersonStandingInADoorway) {
   EXPECT_DOUBLE_EQ(a.min_person_distance, b.min_person_distance);
 }
 
+TEST(Dwa, SocialReliefEscalatesOncePerPatienceUpToItsSteps) {
+  DwaConfig c;
+  c.social_weight = 8.0;
+  c.social_patience = 1.0;  // 10 calls of 0.1 s
+  c.social_relief = 0.5;
+  c.social_relief_steps = 3;
+  SocialPatience patience(c);
+  std::vector<int> levels;
+  for (int i = 0; i < 45; ++i) levels.push_back(patience.update(10.0));  // no progress at all
+  EXPECT_EQ(levels[9], 0);
+  EXPECT_EQ(levels[10], 1);
+  EXPECT_EQ(levels[19], 1);
+  EXPECT_EQ(levels[20], 2);
+  EXPECT_EQ(levels[30], 3);
+  EXPECT_EQ(levels[44], 3);  // capped at social_relief_steps
+  EXPECT_DOUBLE_EQ(patience.socialWeight(0), 8.0);
+  EXPECT_DOUBLE_EQ(patience.socialWeight(3), 1.0);
+  EXPECT_EQ(patience.update(9.0), 0);  // progress_distance (0.5 m) of progress: patient again
+  // one step (the default) is the single relief of before
+  c.social_relief_steps = 1;
+  SocialPatience once(c);
+  int last = 0;
+  for (int i = 0; i < 45; ++i) last = once.update(10.0);
+  EXPECT_EQ(last, 1);
+}
+
+namespace {
+// Calls of a DwaPlanner held at one pose (the robot never moves, so the stuck watch fires
+// after stuck_timeout) that command a back-up.
+int backUpCalls(const DwaConfig& config, const planning::OccupancyGrid& map, const Pose2& r,
+                const std::vector<Person>& people, int calls) {
+  LayeredCostmap cm(CostmapConfig{}, map);
+  cm.update(r, laserOf(r), castScan(map, laserOf(r), people), people);
+  DwaPlanner dwa(config);
+  const auto path = straightPath({r.x, r.y}, {r.x + 4.0, r.y});
+  int back = 0;
+  for (int i = 0; i < calls; ++i) back += dwa.compute(r, 0.0, 0.0, path, cm, people).mode == Command::Mode::BackUp;
+  return back;
+}
+}  // namespace
+
+TEST(Dwa, GivesWayByBackingUpWhenStuckNextToAPerson) {
+  DwaConfig c;
+  c.replan = false;
+  c.yield_backup_distance = 1.0;
+  c.yield_person_distance = 2.0;
+  const auto map = room(10.0, 8.0);
+  const Pose2 r{3.0, 4.0, 0.0};
+  const std::vector<Person> near{{4.2, 4.0, 0.0, 0.0}}, far{{7.5, 6.5, 0.0, 0.0}};
+  // stuck after 5 s (50 calls): a 1.0 m back-up at 0.1 m/s is 100 calls, kept to the end
+  EXPECT_EQ(backUpCalls(c, map, r, near, 150), 100);
+  // no person within 2 m, or giving way off: the usual recovery (a rotation toward the goal)
+  EXPECT_LE(backUpCalls(c, map, r, far, 150), 3);
+  DwaConfig off = c;
+  off.yield_backup_distance = 0.0;
+  EXPECT_LE(backUpCalls(off, map, r, near, 150), 3);
+  // a wall 0.6 m behind: no room to give way; the usual recovery runs instead
+  const Pose2 wall_behind{0.95, 4.0, 0.0};
+  EXPECT_LE(backUpCalls(c, map, wall_behind, {{2.2, 4.0, 0.0, 0.0}}, 150), 3);
+  c.yield_backup_distance = -1.0;
+  EXPECT_THROW(c.validate(), ConfigError);
+  c.yield_backup_distance = 1.0;
+  c.social_relief_steps = 0;
+  EXPECT_THROW(c.validate(), ConfigError);
+}
+
 TEST(Dwa, SocialPatienceConfigIsValidated) {
   DwaConfig c;
   c.social_relief = 1.5;
