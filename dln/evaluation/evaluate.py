@@ -34,13 +34,16 @@ import time
 
 from dln import REPO
 from dln.evaluation import referee
+from dln.ros import external_controller
 from dln.ros.worker_pool import WorkerProc, read_index, run_tasks
 
 SUITES = ["E4", "E5", "E6", "E7"]
-METHODS = ["navstack", "expert", "gc", "tc", "proposed"]
+METHODS = ["navstack", "expert", "gc", "tc", "proposed", external_controller.METHOD]
 CLASSICAL = ("navstack", "expert")  # navstack_node's two modes; the others are learned policies
-TITLES = {"navstack": "Nav. Stack", "expert": "Expert", "gc": "GC", "tc": "TC", "proposed": "Proposed"}
-FIELDS = (["method", "suite", "name", "scenario", "bag", "wall_s", "error", "failure", "attempts"]
+NO_MODEL = CLASSICAL + (external_controller.METHOD,)   # the user's own controller (--controller-cmd) has none
+TITLES = {"navstack": "Nav. Stack", "expert": "Expert", "gc": "GC", "tc": "TC", "proposed": "Proposed",
+          external_controller.METHOD: "External"}
+FIELDS = (["method", "suite", "name", "scenario", "bag", "wall_s", "error", "failure", "attempts", "clock"]
           + referee.EPISODE_FIELDS)
 SUMMARY = ["method", "suite", "episodes", "running_time_min", "distance_m", "linear_vel_mps", "rg_pct", "failures",
            "c", "pc", "ps"]
@@ -275,7 +278,7 @@ def episode_row(method, task, result, attempts):
     """The episodes.csv row of an episode's last attempt (result: the worker's answer)."""
     row = {"method": method, "suite": task["suite"], "name": task["name"], "scenario": task["scenario"],
            "bag": task["bag"], "wall_s": result.get("wall_s", ""), "error": result.get("error", ""),
-           "failure": result.get("failure", ""), "attempts": attempts}
+           "failure": result.get("failure", ""), "attempts": attempts, "clock": result.get("clock", "")}
     if result.get("ok"):
         row.update({k: result.get(k, "") for k in referee.EPISODE_FIELDS})
     return row
@@ -305,12 +308,14 @@ def run_group(method, map_name, map_yaml, tasks, args, out, writer, bar):
     extra = ["--controller", "navstack" if method in CLASSICAL else method, "--map", map_yaml]
     for d in args.map_dirs:
         extra += ["--map-dir", d]
-    if args.models and method not in CLASSICAL:
+    if args.models and method not in NO_MODEL:
         extra += ["--model-dir", os.path.join(os.path.abspath(args.models), method)]
     for item in args.planner_param:
         extra += ["--planner-param", item]
     for item in args.navstack_param:
         extra += ["--navstack-param", item]
+    if method == external_controller.METHOD:
+        extra += external_controller.worker_args(args)
 
     def start_worker(slot, first_task):
         return WorkerProc(f"{method}_{map_name}_{slot}", out, first_task["scenario"], args.episode_timeout, extra)
@@ -466,9 +471,9 @@ def plots(rows, summary, out, suites, methods, map_dirs=()):
 def parse_args(argv=None):
     p = argparse.ArgumentParser(prog="scripts/evaluate", description=__doc__.splitlines()[0])
     p.add_argument("--suites", default=",".join(SUITES))
-    p.add_argument("--methods", default=",".join(m for m in METHODS if m != "expert"),
+    p.add_argument("--methods", default=",".join(m for m in METHODS if m not in ("expert", external_controller.METHOD)),
                    help="comma-separated, of " + ", ".join(METHODS) + " (default: the paper's four; expert: the "
-                   "privileged demonstrator)")
+                   "privileged demonstrator; external: your own controller, --controller-cmd)")
     p.add_argument("--split", default="test", choices=("test", "val"),
                    help="test: the paper's test scenarios (the reported results); val: the validation "
                         "scenarios (docs/scenarios.md), for tuning and choosing only")
@@ -493,6 +498,7 @@ def parse_args(argv=None):
     p.add_argument("--rerun", type=int, default=0, metavar="N",
                    help="afterwards run the first N episodes of each method again and report every one whose "
                         "trace differs (lockstep determinism; exit status 3 if any does)")
+    external_controller.add_arguments(p)
     return p.parse_args(argv)
 
 
@@ -508,6 +514,9 @@ def check_args(args):
     for m in args.method_list:
         if m not in METHODS:
             return f"--methods: unknown method {m!r} (expected {', '.join(METHODS)})"
+    problem = external_controller.arguments_problem(args, args.method_list)
+    if problem:
+        return problem
     for flag, items in (("--planner-param", args.planner_param), ("--navstack-param", args.navstack_param)):
         for item in items:
             if "=" not in item or not item.split("=", 1)[0]:
@@ -519,7 +528,7 @@ def check_args(args):
     if args.models:
         from dln.learning import policy as P
         for m in args.method_list:
-            if m not in CLASSICAL:
+            if m not in NO_MODEL:
                 try:
                     P.read_card(os.path.join(args.models, m))
                 except P.ModelError as e:

@@ -5,7 +5,10 @@ Protocol: the parent writes one JSON task per line on stdin
   {"name": ..., "scenario": PATH, "method": "expert"|"baseline", "bag": PATH}
 and reads one JSON result per line on stdout; a result's "failure" is the global planner's
 reason when it gave up on the goal (the episode is then ended at once, its bag written and
-scored as not reached), else "". Logs go to stderr. The first line out is
+scored as not reached), else "", and its "clock" is "lockstep" or "free" (the simulator's).
+With --controller external (dln/ros/external_controller.py) a failed controller makes the
+episode's outcome "controller failed" and its result "fatal": the worker exits after it,
+its stack reaped, and the parent starts a fresh one. Logs go to stderr. The first line out is
 {"ready": true, "pids": [...]} (the PIDs of the nodes, so the parent can reap them even
 if this process is killed), with "warning": a line when the stack could have no network
 namespace of its own (roslaunchless.own_network) and listens beyond loopback.
@@ -16,6 +19,7 @@ import os
 import sys
 import time
 
+from dln.ros import external_controller as X
 from dln.ros.roslaunchless import REPO, Stack, StackError, exposure_warning, own_network
 from dln.worlds import map_search
 
@@ -35,9 +39,10 @@ class EpisodeRunner:
     the goal (global_plan/status), the episode is ended at once with sim/end_episode
     (outcome "aborted", not reached) and the result's "failure" holds the planner's reason.
     Used by Worker (its own master and nodes) and by the rostest scenario checks (nodes from
-    the .test file)."""
+    the .test file). `watch`: an external_controller.ExternalController, whose failure ends
+    the episode the same way (outcome "controller failed")."""
 
-    def __init__(self, controller, alive=None, recorder=RECORDER, goal_subscribers=2):
+    def __init__(self, controller, alive=None, recorder=RECORDER, goal_subscribers=2, watch=None):
         import rospy
         from geometry_msgs.msg import PoseStamped
         from deep_local_nav.msg import EpisodeEvent, PlannerStatus
@@ -46,6 +51,7 @@ class EpisodeRunner:
         self.PoseStamped = PoseStamped
         self.EpisodeEvent = EpisodeEvent
         self.alive = alive or (lambda: None)
+        self.watch = watch
         self.events = {}
         self.status = None
         self.failed = None   # the planner's FAILED status of the current goal
@@ -83,11 +89,22 @@ class EpisodeRunner:
                 raise StackError(f"timed out after {timeout:.0f} s waiting for {what}")
             time.sleep(poll)
 
+    def _stopping(self):
+        """Why the running episode is to end now: the planner's FAILED reason, or the
+        external controller's failure; None while neither."""
+        if self.failed is not None:
+            return " ".join(self.failed.reason.split()) or "the global planner failed (no reason given)"
+        return self.watch.problem() if self.watch else None
+
     def run(self, scenario_path, goal_xy, episode_timeout, bag=None):
         """One episode of the scenario file; {"ok": False, "error"} when the sim refuses it.
         Without `bag`, the episode's bag is a temporary file, removed once scored."""
         import tempfile
         from deep_local_nav.msg import PlannerStatus
+        if self.watch:   # a controller that cannot drive: the episode is not even loaded
+            early = self.watch.before_episode()
+            if early:
+                return X.failed_result(early)
         goal = self.PoseStamped()
         goal.header.frame_id = "map"
         goal.pose.position.x, goal.pose.position.y = goal_xy[0], goal_xy[1]
@@ -102,23 +119,32 @@ class EpisodeRunner:
         reply = self.load(scenario_path)
         if not reply.ok:
             return {"ok": False, "error": reply.message}
+        if self.watch:
+            self.watch.arm()
         ended = (reply.episode, self.EpisodeEvent.ENDED)
         started = (reply.episode, self.EpisodeEvent.STARTED)
         # a whole episode: polled every 20 ms (2 ms would cost the busy machine ~1% for nothing)
-        self._wait(lambda: (ended in self.events and started in self.events) or self.failed is not None,
+        self._wait(lambda: (ended in self.events and started in self.events) or self._stopping() is not None,
                    episode_timeout, "the episode to end", poll=0.02)
         failure = ""
-        if ended not in self.events:  # the planner gave up on the goal: end the episode now
-            failure = " ".join(self.failed.reason.split()) or "the global planner failed (no reason given)"
+        controller_failed = False
+        if ended not in self.events:  # the planner gave up on the goal, or the controller failed: end it now
+            failure = self._stopping()
+            controller_failed = self.failed is None
             try:
-                self.end(reply.episode, failure)  # refused only when the episode has just ended by itself
+                # refused when the episode has just ended by itself, or (a lockstep sim still
+                # waiting for a cmd_vel publisher) never started
+                ending = self.end(reply.episode, failure)
             except self.rospy.ServiceException as e:
                 raise StackError(f"sim/end_episode: {e}") from None
+            if controller_failed and not ending.ok and started not in self.events:
+                return X.failed_result(failure, time.time() - wall0)
             self._wait(lambda: ended in self.events and started in self.events, 10.0,
                        "the sim to end the episode", poll=0.02)
         end_event, start_event = self.events[ended], self.events[started]
         if end_event.outcome != "aborted":
             failure = ""  # it ended by itself (reached, tipped, timeout) before the end took effect
+            controller_failed = False
         path = bag
         if path is None:
             fd, path = tempfile.mkstemp(prefix="dln_episode_", suffix=".bag")
@@ -137,9 +163,12 @@ class EpisodeRunner:
         finally:
             if bag is None and os.path.exists(path):
                 os.remove(path)
-        return {"ok": True, "outcome": end_event.outcome, "duration_s": round(end_event.duration, 2),
-                "ticks": end_event.ticks, "bag": bag, "bag_bytes": written.bytes if bag else 0,
-                "wall_s": round(time.time() - wall0, 2), **metrics, "failure": failure}
+        result = {"ok": True, "outcome": end_event.outcome, "duration_s": round(end_event.duration, 2),
+                  "ticks": end_event.ticks, "bag": bag, "bag_bytes": written.bytes if bag else 0,
+                  "wall_s": round(time.time() - wall0, 2), **metrics, "failure": failure}
+        if controller_failed:   # scored as the aborted episode it was, named for why
+            result["outcome"] = X.OUTCOME
+        return result
 
     @staticmethod
     def _metrics(path):
@@ -158,7 +187,8 @@ class EpisodeRunner:
 class Worker:
     def __init__(self, log_dir, first_scenario, first_map, lockstep_timeout, controller="navstack", model_dir=None,
                  lockstep=True, controller_cpus=None, navstack_params=None, policy_form="auto", planner_params=None,
-                 map_dirs=(), dagger_policy="proposed", dagger_params=None):
+                 map_dirs=(), dagger_policy="proposed", dagger_params=None, controller_cmd=None,
+                 controller_timeout=X.DEFAULT_TIMEOUT):
         """first_map: the map the map server serves, a map YAML or a scenario's `map` value
         looked up as the sim does (dln/worlds/map_search.py: beside first_scenario, then
         map_dirs, $DLN_MAP_DIR, worlds/maps); None: first_scenario's own map. Every task's
@@ -172,8 +202,14 @@ class Worker:
         controller_cpus: pin the controller node to these CPUs (roslaunchless.controller_cpus).
         navstack_params: more private parameters of navstack_node ({"expert/social_weight": "9"}).
         policy_form: deep_nav_node's ~policy_form (auto, stock or accelerated).
-        planner_params: more private parameters of global_planner_node ({"obstacle_layer": "false"})."""
+        planner_params: more private parameters of global_planner_node ({"obstacle_layer": "false"}).
+        controller external: none of the project's controllers; the shell command
+        controller_cmd runs instead (external_controller.ExternalController, failing an
+        episode after controller_timeout wall seconds without cmd_vel); `lockstep` says
+        whether it answers each tick (else the sim runs free at real-time pace)."""
         self.controller = controller
+        self.lockstep = lockstep
+        self.external = None
         self.map_dirs = map_search.search_dirs(map_dirs)
         self.map_yaml = os.path.realpath(self._scenario_map(first_scenario, None if first_map is None else
                                                             {"map": first_map}))
@@ -210,10 +246,18 @@ class Worker:
                             remaps={"cmd_vel": "expert/cmd_vel", "cmd_vel/stamped": "expert/cmd_vel/stamped"})
             self.stack.node("dagger_mux", os.path.join(REPO, "nodes", "dagger_mux_node"), dict(dagger_params or {}))
             goal_subscribers = 4   # planner, learner, expert, mux
+        elif controller == X.METHOD:
+            if not controller_cmd:
+                raise StackError(f"controller {X.METHOD} needs a command (--controller-cmd)")
+            self.external = X.ExternalController(self.stack, controller_cmd, controller_timeout, controller_cpus)
+            goal_subscribers = 1   # the planner: the user's controller need not read the goal
         else:
-            raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)})")
+            raise StackError(f"unknown controller {controller!r} (navstack, {', '.join(DEEP_METHODS)}, dagger, "
+                             f"{X.METHOD})")
         self.stack.node(RECORDER.lstrip("/"), "episode_recorder_node")
-        self.runner = EpisodeRunner(controller, alive=self.stack.check_alive, goal_subscribers=goal_subscribers)
+        # the external controller's exit is the episode's failure (the watch), not the stack's
+        alive = (lambda: self.stack.check_alive(ignore=(X.NAME,))) if self.external else self.stack.check_alive
+        self.runner = EpisodeRunner(controller, alive=alive, goal_subscribers=goal_subscribers, watch=self.external)
 
     def _deep_node(self, method, model_dir, lockstep, policy_form, cpus, extra=None, remaps=None):
         params = {"method": method, "lockstep": "true" if lockstep else "false", **(extra or {})}
@@ -256,7 +300,9 @@ class Worker:
             self.runner.rospy.set_param("/navstack/mode", task["method"])
         result = self.runner.run(task["scenario"], scenario["goal"], episode_timeout, task["bag"])
         if result.get("ok"):
-            result.update(name=task["name"], method=task["method"])
+            result.update(name=task["name"], method=task["method"], clock=X.clock_name(self.lockstep))
+            if result["outcome"] == X.OUTCOME:   # this stack ends: the parent starts a fresh one
+                result["fatal"] = True
         return result
 
     def close(self):
@@ -272,7 +318,7 @@ def main():
                         "own (repeatable, ':'-separated allowed), before $DLN_MAP_DIR and worlds/maps")
     parser.add_argument("--episode-timeout", type=float, default=120.0)
     parser.add_argument("--lockstep-timeout", type=float, default=2.0)
-    parser.add_argument("--controller", default="navstack", help="navstack, proposed, gc, tc or dagger")
+    parser.add_argument("--controller", default="navstack", help="navstack, proposed, gc, tc, dagger or external")
     parser.add_argument("--dagger-policy", default="proposed", help="with --controller dagger: the learner")
     parser.add_argument("--dagger-param", action="append", default=[], metavar="NAME=VALUE",
                         help="with --controller dagger: a dagger_mux_node parameter (beta, segment, ...)")
@@ -280,6 +326,7 @@ def main():
     parser.add_argument("--navstack-param", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"))
     parser.add_argument("--planner-param", action="append", default=[], metavar="NAME=VALUE")
+    X.add_arguments(parser)
     args = parser.parse_args()
     navstack_params = dict(item.split("=", 1) for item in args.navstack_param)
     planner_params = dict(item.split("=", 1) for item in args.planner_param)
@@ -291,7 +338,8 @@ def main():
         worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout, args.controller,
                         args.model_dir, navstack_params=navstack_params, policy_form=args.policy_form,
                         planner_params=planner_params, map_dirs=args.map_dir, dagger_policy=args.dagger_policy,
-                        dagger_params=dagger_params)
+                        dagger_params=dagger_params, lockstep=args.controller != X.METHOD or args.controller_lockstep,
+                        controller_cmd=args.controller_cmd, controller_timeout=args.controller_timeout)
     except Exception as err:  # noqa: BLE001 - reported to the parent as one line
         out.write(json.dumps({"ready": False, "error": str(err)}) + "\n")
         out.flush()
@@ -317,11 +365,11 @@ def main():
                 result = worker.run(task, args.episode_timeout)
             except StackError as err:
                 result = {"ok": False, "name": task.get("name"), "error": str(err), "fatal": True}
-                out.write(json.dumps(result) + "\n")
-                out.flush()
-                return 1
             out.write(json.dumps(result) + "\n")
             out.flush()
+            if result.get("fatal"):
+                log(result.get("error") or result.get("failure"))
+                return 1
     finally:
         worker.close()
     return 0

@@ -7,7 +7,9 @@ navstack_node), records the episode's bag, then scores it (dln/evaluation/refere
 the trajectory. The scenario's map may be any map_server map (YAML + image): it is looked up
 beside the scenario, then in --map-dir, $DLN_MAP_DIR and worlds/maps (dln/worlds/map_search.py).
 When the global planner gives up on the goal, the episode stops at once and navigate exits
-with the planner's reason. Every process it started is reaped on success, failure and Ctrl-C.
+with the planner's reason. --method external runs your own controller command instead of the
+project's controllers (dln/ros/external_controller.py, docs/external_controller.md); when it
+fails (exits, or publishes no cmd_vel in time) navigate exits with one line naming it. Every process it started is reaped on success, failure and Ctrl-C.
 The stack runs in a network namespace of its own with only loopback (roslaunchless.own_network;
 $DLN_NETNS=0 turns that off; where the kernel refuses, one warning line names the ports open
 beyond loopback). A scenario with more people or obstacles than the simulator can carry
@@ -19,9 +21,10 @@ import os
 import sys
 import time
 
+from dln.ros import external_controller as X
 from dln.ros.roslaunchless import BIN, REPO, StackError, own_network
 
-METHODS = ("proposed", "gc", "tc", "navstack", "expert")
+METHODS = ("proposed", "gc", "tc", "navstack", "expert", X.METHOD)
 DEFAULT_SCENARIO = os.path.join(REPO, "worlds", "scenarios", "foyer_default.yaml")
 
 
@@ -32,7 +35,7 @@ def parse_args(argv=None):
     p.add_argument("--index", type=int, default=0, help="which scenario of --suite's test split (default 0)")
     p.add_argument("--method", default="proposed", choices=METHODS,
                    help="controller: proposed (default), gc, tc (shipped policies), navstack (the Nav. Stack "
-                        "baseline) or expert (the privileged demonstrator)")
+                        "baseline), expert (the privileged demonstrator) or external (--controller-cmd)")
     p.add_argument("--model-dir", default=None, help="policy folder (default models/METHOD)")
     p.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"),
                    help="auto (default): the accelerated form where its kernels load, else the stock float32 file")
@@ -61,7 +64,11 @@ def parse_args(argv=None):
     r.add_argument("--own-master", action="store_true", help="start a private master on 127.0.0.1 "
                    "(bag replays, tests) instead of using ROS_MASTER_URI")
     r.add_argument("--duration", type=float, default=0.0, help="stop after this many wall seconds (0: Ctrl-C)")
+    X.add_arguments(p)
     args = p.parse_args(argv)
+    problem = X.arguments_problem(args, [args.method])
+    if problem:
+        p.error(problem)
     for item in args.planner_param:
         if "=" not in item or not item.split("=", 1)[0]:
             p.error(f"--planner-param {item!r}: expected NAME=VALUE")
@@ -118,6 +125,9 @@ def run_robot(args):
     deep = args.method in ("proposed", "gc", "tc")
     if args.method == "expert":
         return fail("--robot: the expert needs the simulator's ground truth; use proposed, gc, tc or navstack")
+    if args.method == X.METHOD:
+        return fail(f"--robot: --method {X.METHOD} is for the simulator; on a robot, start your controller "
+                    "yourself beside --robot's map server and planner (docs/external_controller.md)")
     if deep:
         from dln.learning import policy as P
         try:
@@ -240,14 +250,21 @@ def main(argv=None):
     worker = None
     try:  # the worker's Stack reaps every process it started at exit, on SIGINT and SIGTERM too
         controller = "navstack" if args.method in ("navstack", "expert") else args.method
+        external = args.method == X.METHOD
+        lockstep = not args.realtime and (args.controller_lockstep or not external)
         from dln.ros.roslaunchless import controller_cpus
         worker = Worker(os.path.join(out, "logs"), scenario, map_yaml, 2.0, controller,
-                        args.model_dir, lockstep=not args.realtime,
+                        args.model_dir, lockstep=lockstep,
                         controller_cpus=None if args.no_pin else controller_cpus(), policy_form=args.policy_form,
-                        map_dirs=map_dirs, planner_params=args.planner_params)
+                        map_dirs=map_dirs, planner_params=args.planner_params, controller_cmd=args.controller_cmd,
+                        controller_timeout=args.controller_timeout)
         print(f"navigate: ROS master on {worker.stack.uri}; scenario {scenario}; method {args.method}"
               + (f" ({card['parameters']} parameters, trained on {card.get('training', {}).get('samples', '?')} "
-                 f"samples)" if deep else "") + (", real time" if args.realtime else ", lockstep"), flush=True)
+                 f"samples)" if deep else "") + (", lockstep" if lockstep else ", real time"), flush=True)
+        if external:
+            print(f"navigate: controller {args.controller_cmd!r} (log {os.path.join(out, 'logs', X.NAME + '.log')})",
+                  flush=True)
+            print(f"navigate: {X.clock_line(lockstep)}", flush=True)
         if deep:
             print(f"navigate: policy: {P.describe_loaded(card)}", flush=True)
             if card["loaded"].get("warning"):
@@ -263,9 +280,11 @@ def main(argv=None):
         task = {"name": name, "scenario": scenario, "method": "baseline" if args.method == "navstack" else args.method,
                 "bag": bag}
         limit = float(scn.get("time_limit", 90.0))
-        result = worker.run(task, episode_timeout=limit * (1.5 if args.realtime else 1.0) + 120.0)
+        result = worker.run(task, episode_timeout=limit * (1.0 if lockstep else 1.5) + 120.0)
         if not result.get("ok"):
             return fail(result.get("error", "episode failed"))
+        if result["outcome"] == X.OUTCOME:
+            return controller_failed(result, args.no_record)
         if result.get("failure"):
             if args.no_record:
                 os.remove(bag)
@@ -304,6 +323,17 @@ def main(argv=None):
     else:
         print(f"navigate: bag {bag} ({os.path.getsize(bag) / 1e6:.1f} MB)")
     return 0
+
+
+def controller_failed(result, no_record):
+    """navigate's one line (and status 1) for an episode whose external controller failed;
+    the bag, when the episode had ticked, is kept unless --no-record."""
+    bag = result.get("bag")
+    if bag and no_record and os.path.exists(bag):
+        os.remove(bag)
+    kept = bag and not no_record and os.path.exists(bag)
+    ticked = f"; episode stopped after {result['duration_s']:.1f} s simulated" if result["ticks"] else ""
+    return fail(f"{X.OUTCOME}: {result['failure']}{ticked}" + (f" (bag {bag})" if kept else ""))
 
 
 def _yaml_or_none(text):

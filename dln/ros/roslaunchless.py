@@ -269,9 +269,11 @@ class Stack:
             argv.append(f"{src}:={dst}")
         return self.start(name, argv, cpus=cpus)
 
-    def check_alive(self):
+    def check_alive(self, ignore=()):
+        """StackError naming the first process started here that has exited (its status and
+        the last line of its log), except those named in `ignore`."""
         for name, proc, _ in self.procs:
-            if proc.poll() is not None:
+            if name not in ignore and proc.poll() is not None:
                 raise StackError(f"{name} exited with status {proc.returncode}: {self.last_line(name)}")
 
     def last_line(self, name):
