@@ -10,7 +10,9 @@ Every episode's bag is scored by the referee (dln/evaluation/referee.py) into OU
 bag is missing or unreadable, is dropped and its episode runs again; duplicate rows collapse
 to the newest valid one; the column `attempts` is 2 for a retried episode); its column
 `failure` holds the global planner's reason when it gave up on the goal (the episode is then
-ended at once and counts as not reached). At the end it writes
+ended at once and counts as not reached), and `clock` whether the simulator ran in lockstep
+or free. --methods external runs your own controller command (--controller-cmd;
+dln/ros/external_controller.py, docs/external_controller.md). At the end it writes
 OUT/summary.csv (method, suite, episodes, running_time_min, distance_m, linear_vel_mps,
 rg_pct, failures, c, pc, ps), OUT/table.md laid out like Table II, bar plots per metric
 (OUT/bars.png), sample trajectories per suite (OUT/trajectories_SUITE.png) and the proposed
@@ -287,7 +289,9 @@ def episode_row(method, task, result, attempts):
 def episode_handler(method, writer, done, log):
     """run_tasks' handle for one method: an episode that errs is retried once (logged in one
     line naming method, scenario and error), then recorded with its error; every recorded
-    row says how many attempts it took. done() is called after each row."""
+    row says how many attempts it took. An episode whose external controller failed is
+    recorded as it is (outcome "controller failed"), with one line. done() is called after
+    each row."""
     retried = set()
 
     def handle(task, result, _worker):
@@ -296,6 +300,8 @@ def episode_handler(method, writer, done, log):
             error = (str(result.get("error") or "no error given").splitlines() or [""])[0]
             log(f"evaluate: retrying {method} {task['name']}: {error}")
             return [task]
+        if result.get("outcome") == external_controller.OUTCOME:   # the run goes on; the worker restarts
+            log(f"evaluate: {method} {task['name']}: {external_controller.OUTCOME}: {result.get('failure', '')}")
         writer.writerow(episode_row(method, task, result, 2 if task["name"] in retried else 1))
         done()
         return None

@@ -49,9 +49,9 @@ def arguments_problem(args, methods):
     line, or None."""
     wanted = METHOD in methods
     if wanted and not (args.controller_cmd or "").strip():
-        return f"--method {METHOD} needs --controller-cmd CMD (the command that starts your controller)"
+        return f"method {METHOD} needs --controller-cmd CMD (the command that starts your controller)"
     if not wanted and args.controller_cmd is not None:
-        return f"--controller-cmd is for --method {METHOD}"
+        return f"--controller-cmd is only for method {METHOD}"
     if not args.controller_timeout > 0:
         return f"--controller-timeout {args.controller_timeout:g}: expected seconds > 0"
     return None

@@ -51,7 +51,7 @@ def test_evaluate_folder_two_methods(tmp_path):
 def test_evaluate_bad_arguments(tmp_path):
     r = run("--methods", "dwa", "--out", str(tmp_path))
     assert r.returncode == 2 and r.stderr.strip() == \
-        "evaluate: error: --methods: unknown method 'dwa' (expected navstack, expert, gc, tc, proposed)"
+        "evaluate: error: --methods: unknown method 'dwa' (expected navstack, expert, gc, tc, proposed, external)"
     r = run("--scenario-dir", str(tmp_path / "none"), "--out", str(tmp_path))
     assert r.returncode == 2 and "no such folder" in r.stderr
     r = run("--models", str(tmp_path / "nomodels"), "--methods", "navstack,proposed", "--out", str(tmp_path))
