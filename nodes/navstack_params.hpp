@@ -52,11 +52,6 @@ inline void addDwaParams(params::ParamTable& t, const std::string& prefix, navst
   t.add(n("progress_timeout"), &c->progress_timeout, "s without progress -> re-plan + recovery (0: never)", 0.0, inf);
   t.add(n("social_patience"), &c->social_patience, "s without progress before the social relief (0: never)", 0.0, inf);
   t.add(n("social_relief"), &c->social_relief, "social weight factor once patience runs out", 0.0, 1.0);
-  t.add(n("social_relief_steps"), &c->social_relief_steps, "times the relief applies again, each patience later", 1);
-  t.add(n("yield_backup_distance"), &c->yield_backup_distance,
-        "m backed up to give way to a person near a stuck robot (0: never)", 0.0, inf);
-  t.add(n("yield_person_distance"), &c->yield_person_distance, "m: a person this close makes the robot give way",
-        0.0, inf);
   t.add(n("replan"), &c->replan, "re-plan on the costmap when the local goal is cut off or no progress (false: "
         "follow the global planner's path only)");
   t.add(n("replan_on_cut_off"), &c->replan_on_cut_off,

@@ -56,9 +56,6 @@ void DwaConfig::validate() const {
     throw ConfigError("dwa: progress_timeout and progress_distance must be >= 0");
   if (!nonNegativeFinite(social_patience) || !std::isfinite(social_relief) || social_relief < 0.0 || social_relief > 1.0)
     throw ConfigError("dwa: social_patience must be >= 0 and social_relief in [0, 1]");
-  if (social_relief_steps < 1) throw ConfigError("dwa: social_relief_steps must be >= 1");
-  if (!nonNegativeFinite(yield_backup_distance) || !nonNegativeFinite(yield_person_distance))
-    throw ConfigError("dwa: yield_backup_distance and yield_person_distance must be >= 0");
   if (!nonNegativeFinite(twirling_weight) || !positiveFinite(max_rollout_rotation))
     throw ConfigError("dwa: twirling_weight must be >= 0, max_rollout_rotation > 0");
   if (!nonNegativeFinite(replan_interval) || !positiveFinite(replan_robot_radius))
@@ -214,8 +211,7 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
     return cmd;
   }
   const double remaining = remainingDistance(robot, local.closest);
-  cmd.social_relief_level = patience_.update(remaining);  // on every call, a running recovery's too
-  cmd.social_relieved = cmd.social_relief_level > 0;
+  cmd.social_relieved = patience_.update(remaining);  // on every call, a running recovery's too
   // a running recovery goes on while its motion stays collision-free
   if (recovery_.proceed(cm, robot, cmd)) return cmd;
   if (progress_.update(robot, remaining)) {
@@ -224,7 +220,6 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
       cmd.replanned = true;
       local = localGoal(robot, cmd);
     }
-    if (recovery_.giveWay(cm, robot, v, cmd)) return cmd;
     return recovery_.recover(robot, v, cmd.local_goal, cm, std::move(cmd), true);
   }
   return drive(robot, v, w, goal_dist, local, cm, people, std::move(cmd));
@@ -254,7 +249,7 @@ Command DwaPlanner::drive(const Pose2& robot, double v, double w, double goal_di
   context.local_goal = cmd.local_goal;
   context.forward_point = fpd;
   context.reach = reach;
-  context.social_weight = patience_.socialWeight(cmd.social_relief_level);
+  context.social_weight = patience_.socialWeight(cmd.social_relieved);
   context.steps = steps;
   context.dt = dt;
   critics_.prepare(context);

@@ -1,6 +1,5 @@
 #include "dln/navstack/progress_watch.hpp"
 
-#include <algorithm>
 #include <cmath>
 
 #include "dln/navstack/angle.hpp"
@@ -33,11 +32,9 @@ bool NoProgressWatch::update(const Pose2& robot, double remaining) {
   return false;
 }
 
-int SocialPatience::update(double remaining) {
-  const int ticks = watch_.update(remaining, config_.progress_distance);
-  if (config_.social_patience <= 0.0) return 0;
-  const int level = static_cast<int>(std::floor(ticks * config_.control_period / config_.social_patience + 1e-9));
-  return std::min(level, config_.social_relief_steps);
+bool SocialPatience::update(double remaining) {
+  if (config_.social_patience <= 0.0) return false;
+  return watch_.update(remaining, config_.progress_distance) * config_.control_period >= config_.social_patience;
 }
 
 }  // namespace dln::navstack

@@ -1,6 +1,5 @@
 #include "dln/navstack/recovery.hpp"
 
-#include <algorithm>
 #include <cmath>
 
 #include "dln/navstack/angle.hpp"
@@ -49,52 +48,32 @@ Command Recovery::recover(const Pose2& robot, double v, const planning::Point& l
     if (bare && config_.footprint.padding <= 0.0) break;
     // the local goal behind: backing up goes toward it
     if (std::abs(err) > 2.0 && backupFree(cm, robot, config_.backup_distance, bare, &cmd.trajectory))
-      return backUp(std::move(cmd), persist, config_.backup_distance);
+      return backUp(std::move(cmd), persist);
     for (const double dir : {first, -first}) {
       // recovery_backup_first (the expert's): blocked on the local goal's side, backing up
       // makes room to turn that way
       // (turning away only to have the planner turn back again oscillates in place)
       if (dir != first && config_.recovery_backup_first &&
           backupFree(cm, robot, config_.backup_distance, bare, &cmd.trajectory))
-        return backUp(std::move(cmd), persist, config_.backup_distance);
+        return backUp(std::move(cmd), persist);
       if (rotationFree(cm, robot, dir, config_.recovery_rotate_angle, bare, &cmd.trajectory))
         return rotate(std::move(cmd), dir, persist);
     }
-    if (backupFree(cm, robot, config_.backup_distance, bare, &cmd.trajectory)) return backUp(std::move(cmd), persist, config_.backup_distance);
+    if (backupFree(cm, robot, config_.backup_distance, bare, &cmd.trajectory)) return backUp(std::move(cmd), persist);
   }
   cmd.trajectory.assign(1, robot);
   cmd.mode = Command::Mode::Stop;
   return cmd;
 }
 
-Command Recovery::backUp(Command cmd, bool persist, double distance) {
+Command Recovery::backUp(Command cmd, bool persist) {
   cmd.mode = Command::Mode::BackUp;
   cmd.v = -backupSpeed();
   if (persist) {
     running_ = Command::Mode::BackUp;
-    left_ = static_cast<int>(std::ceil(distance / -cmd.v / config_.control_period)) - 1;
+    left_ = static_cast<int>(std::ceil(config_.backup_distance / -cmd.v / config_.control_period)) - 1;
   }
   return cmd;
-}
-
-bool Recovery::giveWay(const LayeredCostmap& cm, const Pose2& robot, double v, Command& cmd) {
-  if (config_.yield_backup_distance <= 0.0 || std::abs(v) > config_.brake_speed) return false;
-  const double r = config_.yield_person_distance;
-  const auto& people = cm.people();
-  const bool near = std::any_of(people.begin(), people.end(), [&](const Person& p) {
-    return std::hypot(p.x - robot.x, p.y - robot.y) <= r;
-  });
-  if (!near) return false;
-  std::vector<Pose2> poses;
-  for (const bool bare : {false, true}) {
-    if (!backupFree(cm, robot, config_.yield_backup_distance, bare, &poses)) continue;
-    cmd.recovery = true;
-    cmd.w = 0.0;
-    cmd.trajectory = std::move(poses);
-    cmd = backUp(std::move(cmd), true, config_.yield_backup_distance);
-    return true;
-  }
-  return false;
 }
 
 Command Recovery::rotate(Command cmd, double dir, bool persist) {

@@ -65,12 +65,8 @@
 // the re-plan from the robot also recovers a path the robot has strayed far from.
 // Social patience (social_patience > 0, expert): a second watch of the same remaining distance,
 // counted on every call and reset only by progress or a new goal; while it has seen no
-// progress_distance of progress for n * social_patience, the social term's weight is
-// social_weight * social_relief^n, n <= social_relief_steps (Command::social_relief_level).
-// Giving way (yield_backup_distance > 0): a no-progress recovery that starts with a person
-// within yield_person_distance backs up yield_backup_distance (padded footprint, else bare)
-// when that is free, before the choices below: people who stand because the robot stands where
-// they walk get room to pass.
+// progress_distance of progress for social_patience, the social term's weight is
+// social_weight * social_relief (Command::social_relieved).
 // Within goal_stop_distance of the path's last point: (0, 0), goal_reached.
 //
 // Re-planning (replan = true; what move_base's global planner on the layered costmap does):

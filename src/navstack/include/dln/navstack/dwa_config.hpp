@@ -68,14 +68,6 @@ struct DwaConfig {
   // until its episode runs out (0: never)
   double social_patience = 0.0;          // s
   double social_relief = 0.5;            // in [0, 1]
-  // the relief applies again after each further social_patience without progress, up to this
-  // many times (weight x social_relief^n): a person who keeps the way shut is passed in the end
-  int social_relief_steps = 1;           // >= 1
-  // giving way (0: off): when the no-progress recovery starts with a person within
-  // yield_person_distance, back up yield_backup_distance (if free) instead of the usual choice,
-  // so that people who stand because the robot blocks where they walk can pass
-  double yield_backup_distance = 0.0;    // m
-  double yield_person_distance = 2.0;    // m, robot centre to person centre
   // local replanning (move_base's global planner on the layered costmap)
   bool replan = true;                    // re-plan around lidar-seen obstacles when blocked or stuck
   bool replan_on_cut_off = true;         // also when the local goal is cut off (false: only when stuck)
@@ -107,8 +99,7 @@ struct Command {
   size_t closest_index = 0;       // closest point of the active path
   planning::Point local_goal;     // the lookahead point
   bool replanned = false;         // this call replaced the active path (see DwaPlanner::activePath)
-  bool social_relieved = false;   // the social patience ran out: social weight x social_relief^level
-  int social_relief_level = 0;    // 0: patient; n: social_relief applied n times
+  bool social_relieved = false;   // the social patience ran out: social weight x social_relief
 };
 
 

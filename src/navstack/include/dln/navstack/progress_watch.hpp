@@ -3,8 +3,6 @@
 // the social patience (the remaining distance only).
 #pragma once
 
-#include <cmath>
-
 #include "dln/navstack/dwa_config.hpp"
 #include "dln/navstack/types.hpp"
 
@@ -66,14 +64,16 @@ class NoProgressWatch {
 };
 
 // Social patience (social_patience > 0): counted on every call and reset only by progress or
-// a new goal; once it has seen no progress_distance of progress for n * social_patience, the
-// rollouts' social weight is social_weight * social_relief^n (n <= social_relief_steps).
+// a new goal; once it has seen no progress_distance of progress for social_patience, the
+// rollouts' social weight is social_weight * social_relief.
 class SocialPatience {
  public:
   explicit SocialPatience(const DwaConfig& config) : config_(config) {}
-  // One call: the relief level n (0: patient; always 0 with social_patience = 0).
-  int update(double remaining);
-  double socialWeight(int level) const { return config_.social_weight * std::pow(config_.social_relief, level); }
+  // One call: whether the patience has run out (always false with social_patience = 0).
+  bool update(double remaining);
+  double socialWeight(bool relieved) const {
+    return config_.social_weight * (relieved ? config_.social_relief : 1.0);
+  }
   void reset() { watch_.reset(); }
 
  private:

@@ -29,10 +29,6 @@ class Recovery {
   // choices); persist: keep a rotation or back-up running in the next calls.
   Command recover(const Pose2& robot, double v, const planning::Point& local_goal, const LayeredCostmap& cm,
                   Command cmd, bool persist);
-  // Giving way (yield_backup_distance > 0): with a person of cm.people() within
-  // yield_person_distance and the robot slower than brake_speed, starts a kept back-up of
-  // yield_backup_distance if that is free (true, cmd set); else false and cmd unchanged.
-  bool giveWay(const LayeredCostmap& cm, const Pose2& robot, double v, Command& cmd);
 
  private:
   // Whether the footprint stays free over `angle` of rotation toward dir (+-1) / over
@@ -42,7 +38,7 @@ class Recovery {
                     std::vector<Pose2>* poses) const;
   bool backupFree(const LayeredCostmap& cm, const Pose2& robot, double distance, bool bare,
                   std::vector<Pose2>* poses) const;
-  Command backUp(Command cmd, bool persist, double distance);
+  Command backUp(Command cmd, bool persist);
   Command rotate(Command cmd, double dir, bool persist);
   double rotateSpeed() const { return std::min(config_.recovery_w, config_.max_w); }
   double backupSpeed() const { return std::min(config_.backup_speed, config_.max_v); }
