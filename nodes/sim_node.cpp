@@ -18,6 +18,7 @@
 #include <tf2_ros/static_transform_broadcaster.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -202,8 +203,13 @@ class SimNode {
     ++episode_;
     missed_deadlines_ = 0;
     last_v_ = last_w_ = 0.0;
-    ROS_INFO("sim_node: episode %u: %s (map %s, %zu obstacles, %zu people)", episode_, path.c_str(),
-             loaded.map.yaml_path.c_str(), loaded.scenario.obstacles.size(), loaded.scenario.people.size());
+    const auto& people = loaded.scenario.people;
+    const size_t recorded = static_cast<size_t>(
+        std::count_if(people.begin(), people.end(), [](const dln::scenario::PersonSpec& p) { return p.recorded(); }));
+    const bool react = loaded.scenario.recorded_mode == dln::scenario::RecordedMode::React;
+    ROS_INFO("sim_node: episode %u: %s (map %s, %zu obstacles, %zu people, %zu of them recorded%s)", episode_,
+             path.c_str(), loaded.map.yaml_path.c_str(), loaded.scenario.obstacles.size(), people.size(), recorded,
+             recorded ? (react ? ", react" : ", replay") : "");
   }
 
   void onCommand(const geometry_msgs::Twist::ConstPtr& msg) {

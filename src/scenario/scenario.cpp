@@ -70,6 +70,34 @@ void requireRange(double v, double lo, bool lo_open, double hi, const std::strin
   }
 }
 
+// A recorded person: >= 2 finite samples, times >= 0 and strictly increasing, and nothing of a
+// walker's (start is the first sample).
+void checkRecorded(const PersonSpec& p, const std::string& file, const std::string& base) {
+  const std::string field = base + ".trajectory";
+  if (p.trajectory.size() < 2) {
+    fail(file, field, "needs at least 2 samples [t, x, y], got " + std::to_string(p.trajectory.size()));
+  }
+  for (size_t j = 0; j < p.trajectory.size(); ++j) {
+    const TimedPoint& q = p.trajectory[j];
+    const std::string f = idx(field, j);
+    requireFinite(q.t, file, f + "[0]");
+    requireFinite(q.x, file, f + "[1]");
+    requireFinite(q.y, file, f + "[2]");
+    if (j == 0 && q.t < 0.0) fail(file, f + "[0]", "time must be >= 0 s, got " + num(q.t));
+    if (j > 0 && !(q.t > p.trajectory[j - 1].t)) {
+      fail(file, f + "[0]",
+           "time " + num(q.t) + " s is not after the previous sample's " + num(p.trajectory[j - 1].t) +
+               " s (times must increase)");
+    }
+  }
+  if (p.start.x != p.trajectory[0].x || p.start.y != p.trajectory[0].y) {
+    fail(file, base + ".start", "a recorded person starts at its first sample");
+  }
+  if (p.is_static || !p.waypoints.empty() || p.loop || p.speed != 0.0 || p.group != -1) {
+    fail(file, field, "a recorded person has no static, waypoints, speed, loop or group");
+  }
+}
+
 void checkScenario(const Scenario& s, const std::string& file) {
   if (s.map.empty()) fail(file, "map", "must not be empty");
   requireFinite(s.time_limit, file, "time_limit");
@@ -96,9 +124,16 @@ void checkScenario(const Scenario& s, const std::string& file) {
     }
   }
 
+  if (s.recorded_mode != RecordedMode::Replay && s.recorded_mode != RecordedMode::React) {
+    fail(file, "recorded_mode", "unknown mode");
+  }
   for (size_t i = 0; i < s.people.size(); ++i) {
     const PersonSpec& p = s.people[i];
     const std::string base = idx("people", i);
+    if (p.recorded()) {
+      checkRecorded(p, file, base);
+      continue;
+    }
     requireFinite(p.start, file, base + ".start");
     for (size_t j = 0; j < p.waypoints.size(); ++j) {
       requireFinite(p.waypoints[j], file, idx(base + ".waypoints", j));
@@ -143,8 +178,26 @@ Obstacle parseObstacle(const YAML::Node& node, const std::string& file, const st
 }
 
 PersonSpec parsePerson(const YAML::Node& node, const std::string& file, const std::string& base) {
-  const Fields f(node, file, base, {"start", "static", "group", "waypoints", "speed", "loop"});
+  const Fields f(node, file, base, {"start", "static", "group", "waypoints", "speed", "loop", "trajectory"});
   PersonSpec p;
+  if (f.has("trajectory")) {
+    f.forbid({"start", "static", "group", "waypoints", "speed", "loop"},
+             "for a recorded person (it has only trajectory: [[t, x, y], ...])");
+    const YAML::Node& t = f.get("trajectory");
+    if (!t.IsSequence()) {
+      fail(file, f.name("trajectory"), "expected a list of [t, x, y] samples, got " + detail::describe(t));
+    }
+    for (size_t j = 0; j < t.size(); ++j) {
+      const auto v = detail::readNumbers(t[j], file, idx(f.name("trajectory"), j), 3, "[t, x, y]");
+      p.trajectory.push_back(TimedPoint{v[0], v[1], v[2]});
+    }
+    if (p.trajectory.size() < 2) {
+      fail(file, f.name("trajectory"),
+           "needs at least 2 samples [t, x, y], got " + std::to_string(p.trajectory.size()));
+    }
+    p.start = Point2D{p.trajectory[0].x, p.trajectory[0].y};
+    return p;
+  }
   p.start = detail::readPoint(f.required("start"), file, f.name("start"));
   if (f.has("static")) p.is_static = detail::readBool(f.get("static"), file, f.name("static"));
   if (f.has("group")) {
@@ -375,7 +428,8 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   const YAML::Node root = detail::parseYaml(yaml_text, file);
   if (!root.IsDefined() || root.IsNull()) fail(file, "yaml", "empty document");
   const Fields f(root, file, "",
-                 {"name", "suite", "map", "seed", "time_limit", "start", "goal", "obstacles", "people"});
+                 {"name", "suite", "map", "seed", "time_limit", "start", "goal", "obstacles", "people",
+                  "recorded_mode"});
 
   Scenario s;
   s.source_path = source_name;
@@ -403,6 +457,16 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
     const YAML::Node& list = f.get("people");
     if (!list.IsSequence()) fail(file, "people", "expected a list, got " + detail::describe(list));
     for (size_t i = 0; i < list.size(); ++i) s.people.push_back(parsePerson(list[i], file, idx("people", i)));
+  }
+  if (f.has("recorded_mode")) {
+    const std::string mode = detail::readString(f.get("recorded_mode"), file, "recorded_mode");
+    if (mode == "replay") {
+      s.recorded_mode = RecordedMode::Replay;
+    } else if (mode == "react") {
+      s.recorded_mode = RecordedMode::React;
+    } else {
+      fail(file, "recorded_mode", "unknown mode '" + mode + "' (expected replay or react)");
+    }
   }
   checkScenario(s, file);
   return s;
@@ -434,9 +498,23 @@ std::string scenarioToYaml(const Scenario& s) {
       }
     }
   }
+  const bool any_recorded =
+      std::any_of(s.people.begin(), s.people.end(), [](const PersonSpec& p) { return p.recorded(); });
+  if (any_recorded || s.recorded_mode != RecordedMode::Replay) {
+    out << "recorded_mode: " << (s.recorded_mode == RecordedMode::React ? "react" : "replay") << "\n";
+  }
   if (!s.people.empty()) {
     out << "people:\n";
     for (const PersonSpec& p : s.people) {
+      if (p.recorded()) {
+        out << "  - trajectory: [";
+        for (size_t j = 0; j < p.trajectory.size(); ++j) {
+          const TimedPoint& q = p.trajectory[j];
+          out << (j ? ", " : "") << list({q.t, q.x, q.y});
+        }
+        out << "]\n";
+        continue;
+      }
       out << "  - start: " << list(p.start) << "\n";
       if (p.is_static) {
         out << "    static: true\n";
@@ -516,6 +594,13 @@ void validateAgainstMap(const Scenario& s, const OccupancyMap& m, double robot_r
   for (size_t i = 0; i < s.people.size(); ++i) {
     const PersonSpec& p = s.people[i];
     const std::string base = idx("people", i);
+    if (p.recorded()) {
+      for (size_t j = 0; j < p.trajectory.size(); ++j) {
+        const TimedPoint& q = p.trajectory[j];
+        requirePersonPlace(s, m, Point2D{q.x, q.y}, file, idx(base + ".trajectory", j));
+      }
+      continue;
+    }
     requirePersonPlace(s, m, p.start, file, base + ".start");
     if (p.is_static) continue;  // waypoints of static people are ignored
     for (size_t j = 0; j < p.waypoints.size(); ++j) {

@@ -3,10 +3,12 @@
 #include <ode/ode.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <mutex>
 
+#include "dln/sim/recorded.hpp"
 #include "dln/social_force/social_force.hpp"
 
 namespace dln::sim {
@@ -52,15 +54,27 @@ void hashDouble(uint64_t* h, double v) { hashBytes(h, &v, sizeof v); }
 double RobotConfig::circumscribedRadius() const { return 0.5 * std::hypot(length, width); }
 
 // ---- people: social force model + their kinematic bodies ---------------------------
+// Recorded people (PersonSpec::trajectory) are in the model as Scripted (replay: set to
+// their recorded position every update) or MovingGoal people (react: walked towards it);
+// each is present from its first sample's time to its last's.
 class PeopleSim {
  public:
   PeopleSim(const PeopleConfig& config, const scenario::Scenario& scenario, std::mt19937_64& rng)
-      : config_(config), model_(config.model) {
+      : config_(config), model_(config.model), react_(scenario.recorded_mode == scenario::RecordedMode::React) {
     const auto& specs = scenario.people;
     for (size_t i = 0; i < specs.size(); ++i) {
       const auto& spec = specs[i];
       social_force::PersonConfig pc;
       pc.start = {spec.start.x, spec.start.y};
+      if (spec.recorded()) {
+        const RecordedTrajectory& traj = recorded_.emplace_back(i, spec.trajectory).trajectory;
+        pc.motion = react_ ? social_force::Motion::MovingGoal : social_force::Motion::Scripted;
+        pc.present = traj.presentAt(0.0);
+        const Vec2 v = traj.velocityAt(traj.firstTime());
+        pc.yaw = std::atan2(v.y, v.x);
+        model_.addPerson(pc, rng);
+        continue;
+      }
       for (const auto& w : spec.waypoints) pc.waypoints.push_back({w.x, w.y});
       pc.desired_speed = spec.speed;
       pc.is_static = spec.is_static;
@@ -82,18 +96,60 @@ class PeopleSim {
       }
       model_.addPerson(pc, rng);
     }
+    for (const Recorded& r : recorded_) {
+      if (model_.people()[r.index].present) {
+        const Vec2 v = r.trajectory.velocityAt(0.0);
+        model_.setState(r.index, model_.people()[r.index].position, {v.x, v.y});
+      }
+    }
   }
 
-  void step(double dt, const social_force::RobotAgent& robot, const social_force::ObstacleQuery& query) {
+  // Advances the people by dt from time t to t_end (s of episode time; the caller computes
+  // both from whole steps, so no rounding accumulates): recorded people come and go, react
+  // people get their recorded position at t_end as their goal, everyone the model moves
+  // walks, and replay people land on their recorded position at t_end.
+  void step(double t, double t_end, double dt, const social_force::RobotAgent& robot,
+            const social_force::ObstacleQuery& query) {
+    for (const Recorded& r : recorded_) {
+      const bool present = r.trajectory.presentAt(t_end);
+      const bool was = model_.people()[r.index].present;
+      if (present && !was) {
+        // It appears where its recording starts, walking as recorded.
+        const Vec2 p = r.trajectory.positionAt(t);
+        const Vec2 v = r.trajectory.velocityAt(r.trajectory.firstTime());
+        model_.setState(r.index, {p.x, p.y}, {v.x, v.y});
+      }
+      if (present != was) model_.setPresent(r.index, present);
+      if (present && react_) {
+        const Vec2 g = r.trajectory.positionAt(t_end);
+        const Vec2 gv = r.trajectory.velocityAt(t_end);
+        model_.setMovingGoal(r.index, {g.x, g.y}, {gv.x, gv.y});
+      }
+    }
     model_.step(dt, robot, query);
+    if (react_) return;
+    for (const Recorded& r : recorded_) {
+      if (!model_.people()[r.index].present) continue;
+      const Vec2 p = r.trajectory.positionAt(t_end);
+      const Vec2 v = r.trajectory.velocityAt(t_end);
+      model_.setState(r.index, {p.x, p.y}, {v.x, v.y});
+    }
   }
 
   const std::vector<social_force::Person>& people() const { return model_.people(); }
   double radius() const { return config_.model.person_radius; }
 
  private:
+  struct Recorded {
+    Recorded(size_t i, const std::vector<scenario::TimedPoint>& samples) : index(i), trajectory(samples) {}
+    size_t index;  // into the model's people (= the scenario's)
+    RecordedTrajectory trajectory;
+  };
+
   PeopleConfig config_;
   social_force::SocialForceModel model_;
+  bool react_ = false;
+  std::vector<Recorded> recorded_;
 };
 
 // ---- ODE handles ---------------------------------------------------------------------
@@ -106,6 +162,7 @@ struct World::Ode {
   dBodyID robot = nullptr;
   dGeomID robot_geom = nullptr;
   std::vector<dBodyID> person_bodies;
+  std::vector<std::array<dGeomID, 2>> person_geoms;  // torso, legs
   double contact_friction = 0.4;
   double person_friction = 0.0;
   bool floor_contact = false;
@@ -237,7 +294,12 @@ void World::buildPeople(std::mt19937_64& rng) {
     dGeomID legs_geom = dCreateCylinder(o.people_space, pc.leg_radius, pc.torso_bottom);
     dGeomSetBody(legs_geom, b);
     dGeomSetOffsetPosition(legs_geom, 0, 0, 0.5 * pc.torso_bottom);
+    if (!p.present) {  // a recorded person who has not appeared yet: nothing touches it
+      dGeomDisable(torso_geom);
+      dGeomDisable(legs_geom);
+    }
     o.person_bodies.push_back(b);
+    o.person_geoms.push_back({torso_geom, legs_geom});
   }
 }
 
@@ -312,13 +374,28 @@ void World::physicsSubstep(double dt, bool update_people) {
     std::vector<social_force::Vec2> old_positions;
     old_positions.reserve(before.size());
     for (const auto& p : before) old_positions.push_back(p.position);
-    people_->step(config_.people.update_period, agent, query);
+    const double period = config_.people.update_period;
+    people_->step(static_cast<double>(people_updates_) * period, static_cast<double>(people_updates_ + 1) * period,
+                  period, agent, query);
+    ++people_updates_;
     const auto& after = people_->people();
     for (size_t i = 0; i < after.size(); ++i) {
+      for (dGeomID g : o.person_geoms[i]) {
+        if (after[i].present) {
+          dGeomEnable(g);
+        } else {
+          dGeomDisable(g);
+        }
+      }
+      if (!after[i].present) {  // out of the world: the body rests where the model keeps the person
+        dBodySetPosition(o.person_bodies[i], after[i].position.x, after[i].position.y, 0.0);
+        dBodySetLinearVel(o.person_bodies[i], 0.0, 0.0, 0.0);
+        continue;
+      }
       // The body starts from the model's previous position and moves with the new
       // velocity, so it lands exactly where the model put the person.
       dBodySetPosition(o.person_bodies[i], old_positions[i].x, old_positions[i].y, 0.0);
-      const double k = 1.0 / config_.people.update_period;
+      const double k = 1.0 / period;
       dBodySetLinearVel(o.person_bodies[i], (after[i].position.x - old_positions[i].x) * k,
                         (after[i].position.y - old_positions[i].y) * k, 0.0);
     }
@@ -414,6 +491,7 @@ std::vector<PersonState> World::people() const {
   const auto& people = people_->people();
   out.reserve(people.size());
   for (size_t i = 0; i < people.size(); ++i) {
+    if (!people[i].present) continue;  // a recorded person before its first or after its last sample
     const dReal* p = dBodyGetPosition(ode_->person_bodies[i]);
     const dReal* v = dBodyGetLinearVel(ode_->person_bodies[i]);
     out.push_back({people[i].id, p[0], p[1], v[0], v[1], people[i].yaw, people[i].is_static});
@@ -485,9 +563,12 @@ uint64_t World::stateHash() const {
   hash_vec(dBodyGetQuaternion(ode_->robot), 4);
   hash_vec(dBodyGetLinearVel(ode_->robot), 3);
   hash_vec(dBodyGetAngularVel(ode_->robot), 3);
-  for (dBodyID b : ode_->person_bodies) {
+  for (size_t i = 0; i < ode_->person_bodies.size(); ++i) {
+    const dBodyID b = ode_->person_bodies[i];
     hash_vec(dBodyGetPosition(b), 3);
     hash_vec(dBodyGetLinearVel(b), 3);
+    const unsigned char present = people_->people()[i].present ? 1 : 0;
+    hashBytes(&h, &present, 1);
   }
   hashDouble(&h, odom_.pose.x);
   hashDouble(&h, odom_.pose.y);

@@ -134,6 +134,9 @@ void validateParams(const Params& p) {
           "Params: need body_contact_stiffness >= 0 and person_mass > 0");
   require(p.max_acceleration > 0, "Params.max_acceleration must be > 0");
   require(p.waypoint_tolerance > 0, "Params.waypoint_tolerance must be > 0");
+  require(finite(p.moving_goal_time) && p.moving_goal_time > 0, "Params.moving_goal_time must be > 0");
+  require(finite(p.moving_goal_max_speed) && p.moving_goal_max_speed > 0,
+          "Params.moving_goal_max_speed must be > 0");
 }
 
 }  // namespace
@@ -146,7 +149,10 @@ int SocialForceModel::addPerson(const PersonConfig& config, std::mt19937_64& rng
   require(finite(config.yaw), who + "yaw must be finite");
   require(!config.facing_point || finite(*config.facing_point), who + "facing_point must be finite");
   for (const Vec2& w : config.waypoints) require(finite(w), who + "waypoints must be finite");
-  require(config.is_static || !config.waypoints.empty(), who + "a walking person needs waypoints");
+  const bool walk = config.motion == Motion::Walk;
+  require(!walk || config.is_static || !config.waypoints.empty(), who + "a walking person needs waypoints");
+  require(walk || (!config.is_static && !config.loop && config.waypoints.empty()),
+          who + "a Scripted or MovingGoal person has no waypoints and is neither static nor looping");
   require(finite(config.desired_speed) && config.desired_speed >= 0,
           who + "desired_speed must be finite and >= 0 (0 = draw)");
 
@@ -156,17 +162,22 @@ int SocialForceModel::addPerson(const PersonConfig& config, std::mt19937_64& rng
   p.is_static = config.is_static;
   p.loop = config.loop;
   p.waypoints = config.waypoints;
-  if (config.desired_speed > 0) {
+  p.motion = config.motion;
+  p.present = config.present;
+  p.goal = config.start;
+  if (!walk) {
+    p.desired_speed = config.desired_speed;  // not drawn: the caller moves the person or its goal
+  } else if (config.desired_speed > 0) {
     p.desired_speed = config.desired_speed;
   } else {
     const double drawn = params_.desired_speed_mean + params_.desired_speed_stddev * standardNormal(rng);
     p.desired_speed = std::clamp(drawn, params_.desired_speed_min, params_.desired_speed_max);
   }
-  p.yaw = config.yaw;
-  if (p.is_static) {
+  p.yaw = config.yaw;  // Scripted and MovingGoal people keep it until they walk
+  if (walk && p.is_static) {
     const Vec2 to_face = config.facing_point ? *config.facing_point - p.position : Vec2{};
     if (norm(to_face) > kMinNorm) p.yaw = std::atan2(to_face.y, to_face.x);
-  } else {
+  } else if (walk) {
     advanceWaypoints(p);
     const Vec2 e = desiredDirection(p);
     if (norm(e) > kMinNorm) p.yaw = std::atan2(e.y, e.x);
@@ -175,7 +186,41 @@ int SocialForceModel::addPerson(const PersonConfig& config, std::mt19937_64& rng
   return people_.back().id;
 }
 
+bool SocialForceModel::moves(const Person& p) const {
+  return p.present && !p.is_static && !p.finished && p.motion != Motion::Scripted;
+}
+
+Vec2 SocialForceModel::desiredVelocity(const Person& p) const {
+  const Vec2 v = p.goal_velocity + (1.0 / params_.moving_goal_time) * (p.goal - p.position);
+  return clampNorm(v, params_.moving_goal_max_speed);
+}
+
+void SocialForceModel::setPresent(size_t index, bool present) {
+  Person& p = people_.at(index);
+  p.present = present;
+  if (!present) p.velocity = {};
+}
+
+void SocialForceModel::setState(size_t index, Vec2 position, Vec2 velocity) {
+  Person& p = people_.at(index);
+  require(finite(position) && finite(velocity), "person " + std::to_string(index) + ": state must be finite");
+  p.position = position;
+  p.velocity = velocity;
+  if (norm(velocity) > kHeadingMinSpeed) p.yaw = std::atan2(velocity.y, velocity.x);
+}
+
+void SocialForceModel::setMovingGoal(size_t index, Vec2 goal, Vec2 goal_velocity) {
+  Person& p = people_.at(index);
+  const std::string who = "person " + std::to_string(index) + ": ";
+  require(p.motion == Motion::MovingGoal, who + "setMovingGoal needs a MovingGoal person");
+  require(finite(goal) && finite(goal_velocity), who + "moving goal must be finite");
+  p.goal = goal;
+  p.goal_velocity = goal_velocity;
+}
+
 Vec2 SocialForceModel::desiredDirection(const Person& p) const {
+  if (p.motion == Motion::MovingGoal) return unit(desiredVelocity(p));
+  if (p.motion == Motion::Scripted) return unit(p.velocity);
   if (p.is_static || p.finished || p.next_waypoint >= p.waypoints.size()) return {};
   return unit(p.waypoints[p.next_waypoint] - p.position);
 }
@@ -183,7 +228,7 @@ Vec2 SocialForceModel::desiredDirection(const Person& p) const {
 // Moves past every waypoint within tolerance (at most one full lap, so a looping person whose
 // waypoints all lie within tolerance cannot spin); a non-looping person finishes at its last.
 void SocialForceModel::advanceWaypoints(Person& p) const {
-  if (p.is_static || p.finished) return;
+  if (p.is_static || p.finished || p.motion != Motion::Walk) return;
   for (size_t hops = 0; hops < p.waypoints.size(); ++hops) {
     if (norm(p.waypoints[p.next_waypoint] - p.position) > params_.waypoint_tolerance) return;
     if (p.next_waypoint + 1 < p.waypoints.size()) {
@@ -199,6 +244,7 @@ void SocialForceModel::advanceWaypoints(Person& p) const {
 }
 
 Vec2 SocialForceModel::relaxationForce(const Person& p) const {
+  if (p.motion == Motion::MovingGoal) return (1.0 / params_.relaxation_time) * (desiredVelocity(p) - p.velocity);
   return (1.0 / params_.relaxation_time) * (p.desired_speed * desiredDirection(p) - p.velocity);
 }
 
@@ -207,7 +253,7 @@ Vec2 SocialForceModel::peopleForce(size_t index, Vec2 desired_dir) const {
   const double contact_distance = 2.0 * params_.person_radius;
   Vec2 f;
   for (size_t j = 0; j < people_.size(); ++j) {
-    if (j == index) continue;
+    if (j == index || !people_[j].present) continue;
     const Person& other = people_[j];
     f += agentRepulsion(self.position, self.velocity, desired_dir, other.position, other.velocity,
                         params_.person_repulsion_strength, params_.person_repulsion_range, 0.0, params_);
@@ -253,7 +299,7 @@ Vec2 SocialForceModel::obstacleForce(const Person& p, const ObstacleQuery& obsta
 Vec2 SocialForceModel::computeForce(size_t index, const RobotAgent& robot, const ObstacleQuery& obstacles,
                                     std::vector<Vec2>& scratch) const {
   const Person& p = people_.at(index);
-  if (p.is_static || p.finished) return {};
+  if (!moves(p)) return {};
   const Vec2 e = desiredDirection(p);
   Vec2 f = relaxationForce(p);
   f += peopleForce(index, e);
@@ -279,8 +325,10 @@ void SocialForceModel::step(double dt, const RobotAgent& robot, const ObstacleQu
 
   for (size_t i = 0; i < people_.size(); ++i) {
     Person& p = people_[i];
-    if (p.is_static || p.finished) continue;
-    p.velocity = clampNorm(p.velocity + dt * accelerations[i], params_.max_speed_factor * p.desired_speed);
+    if (!moves(p)) continue;
+    const double cap = p.motion == Motion::MovingGoal ? params_.moving_goal_max_speed
+                                                      : params_.max_speed_factor * p.desired_speed;
+    p.velocity = clampNorm(p.velocity + dt * accelerations[i], cap);
     p.position += dt * p.velocity;
     if (norm(p.velocity) > kHeadingMinSpeed) p.yaw = std::atan2(p.velocity.y, p.velocity.x);
     advanceWaypoints(p);

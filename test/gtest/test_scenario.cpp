@@ -155,7 +155,14 @@ void expectSameScenario(const Scenario& a, const Scenario& b) {
       EXPECT_EQ(p.waypoints[j].x, q.waypoints[j].x);
       EXPECT_EQ(p.waypoints[j].y, q.waypoints[j].y);
     }
+    ASSERT_EQ(p.trajectory.size(), q.trajectory.size()) << i;
+    for (size_t j = 0; j < p.trajectory.size(); ++j) {
+      EXPECT_EQ(p.trajectory[j].t, q.trajectory[j].t);
+      EXPECT_EQ(p.trajectory[j].x, q.trajectory[j].x);
+      EXPECT_EQ(p.trajectory[j].y, q.trajectory[j].y);
+    }
   }
+  EXPECT_EQ(a.recorded_mode, b.recorded_mode);
 }
 
 }  // namespace
@@ -489,7 +496,7 @@ TEST(ScenarioWrite, RoundTripIsExact) {
   // Empty name/suite are left out: the name comes back as the file stem.
   Scenario t;
   t.map = "foyer";
-  t.people.push_back(PersonSpec{{1, 2}, {{3, 4}}, 1.1, false, true, -1});
+  t.people.push_back(PersonSpec{{1, 2}, {{3, 4}}, 1.1, false, true, -1, {}});
   const Scenario u = parseScenario(scenarioToYaml(t), "dir/stem.yaml");
   EXPECT_EQ(u.name, "stem");
   EXPECT_EQ(u.suite, "");
@@ -509,6 +516,72 @@ TEST(ScenarioWrite, RejectsInvalidScenario) {
   s.obstacles.push_back(Obstacle{});
   s.obstacles[0].size_y = -1;
   expectError([&] { scenarioToYaml(s); }, "obstacles[0].size[1]");
+}
+
+// ------------------------------------------------------------------------- recorded people
+
+TEST(ScenarioRecorded, ParsesWritesAndReadsBack) {
+  const Scenario s = parseScenario(minimal("recorded_mode: react\n"
+                                           "people:\n"
+                                           "  - {start: [1, 1], static: true}\n"
+                                           "  - trajectory: [[0, 2.0, 3.0], [0.4, 2.5, 3.0], [0.8, 3.1, 3.2]]\n"
+                                           "  - trajectory: [[12.4, 5, 5], [12.8, 5, 5.5]]\n"),
+                                   "r.yaml");
+  ASSERT_EQ(s.people.size(), 3u);
+  EXPECT_EQ(s.recorded_mode, RecordedMode::React);
+  EXPECT_FALSE(s.people[0].recorded());
+  ASSERT_TRUE(s.people[1].recorded());
+  EXPECT_EQ(s.people[1].trajectory.size(), 3u);
+  EXPECT_EQ(s.people[1].trajectory[2].t, 0.8);
+  EXPECT_EQ(s.people[1].trajectory[2].y, 3.2);
+  EXPECT_EQ(s.people[1].start.x, 2.0);  // the first sample
+  EXPECT_EQ(s.people[1].start.y, 3.0);
+  EXPECT_FALSE(s.people[1].is_static);
+  EXPECT_EQ(s.people[2].trajectory[0].t, 12.4);
+  const std::string text = scenarioToYaml(s);
+  EXPECT_NE(text.find("recorded_mode: react\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("  - trajectory: [[0, 2, 3], [0.4, 2.5, 3], [0.8, 3.1, 3.2]]\n"), std::string::npos) << text;
+  const Scenario back = parseScenario(text, "r.yaml");
+  expectSameScenario(back, s);
+  EXPECT_EQ(scenarioToYaml(back), text);
+  // The default mode is replay; a scenario without recorded people writes no mode.
+  EXPECT_EQ(parseScenario(minimal(), "m").recorded_mode, RecordedMode::Replay);
+  EXPECT_EQ(scenarioToYaml(parseScenario(minimal(), "m")).find("recorded_mode"), std::string::npos);
+}
+
+TEST(ScenarioRecorded, BadSamplesNameTheirField) {
+  struct Case {
+    std::string people;
+    std::string field;
+    std::string needle;
+  };
+  const std::vector<Case> cases = {
+      {"  - trajectory: [[0, 1, 1], [0.4, 1, 1], [0.4, 2, 1]]\n", "people[0].trajectory[2][0]", "not after"},
+      {"  - trajectory: [[0, 1, 1], [0.8, 1, 1], [0.4, 2, 1]]\n", "people[0].trajectory[2][0]",
+       "times must increase"},
+      {"  - trajectory: [[0, 1, 1], [0.4, .nan, 1]]\n", "people[0].trajectory[1][1]", "finite"},
+      {"  - trajectory: [[0, 1, 1], [.inf, 1, 2]]\n", "people[0].trajectory[1][0]", "finite"},
+      {"  - trajectory: [[0, 1, 1], [0.4, 1, x]]\n", "people[0].trajectory[1][2]", "number"},
+      {"  - trajectory: [[-0.4, 1, 1], [0.4, 1, 1]]\n", "people[0].trajectory[0][0]", ">= 0"},
+      {"  - trajectory: [[0, 1, 1], [0.4, 1]]\n", "people[0].trajectory[1]", "[t, x, y]"},
+      {"  - trajectory: [[0, 1, 1]]\n", "people[0].trajectory", "at least 2"},
+      {"  - trajectory: []\n", "people[0].trajectory", "at least 2"},
+      {"  - trajectory: 5\n", "people[0].trajectory", "list"},
+      {"  - {trajectory: [[0, 1, 1], [1, 1, 1]], start: [1, 1]}\n", "people[0].start", "recorded person"},
+      {"  - {trajectory: [[0, 1, 1], [1, 1, 1]], loop: true}\n", "people[0].loop", "recorded person"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.people);
+    expectError([&] { parseScenario(minimal("people:\n" + c.people), "crowd.yaml"); }, c.field, c.needle);
+  }
+  expectError([&] { parseScenario(minimal("recorded_mode: walk\n"), "crowd.yaml"); }, "recorded_mode", "react");
+  // In code: the start is the first sample and nothing of a walker's is set.
+  Scenario s = parseScenario(minimal("people:\n  - trajectory: [[0, 1, 1], [1, 2, 1]]\n"), "c.yaml");
+  s.people[0].start = {0.0, 0.0};
+  expectError([&] { validateScenario(s); }, "people[0].start", "first sample");
+  s.people[0].start = {1.0, 1.0};
+  s.people[0].speed = 1.0;
+  expectError([&] { validateScenario(s); }, "people[0].trajectory", "no static");
 }
 
 // ------------------------------------------------------------------------- map lookup
@@ -637,6 +710,20 @@ TEST_F(ValidateFixture, RejectsBadPlacements) {
   expectBad([](Scenario& s) { s.people[1].start = {2.0, 6.0}; }, "people[1].start", "obstacles[0]");
   expectBad([](Scenario& s) { s.people[1].waypoints[1] = {5.1, 4.0}; }, "people[1].waypoints[1]", "wall");
   expectBad([](Scenario& s) { s.people[1].waypoints.push_back({20.0, 4.0}); }, "people[1].waypoints[2]", "outside");
+  const auto recorded = [](Scenario& s, Point2D second) {
+    PersonSpec p;
+    p.start = {3.0, 5.0};
+    p.trajectory = {{0.0, 3.0, 5.0}, {0.4, second.x, second.y}, {0.8, 3.0, 5.0}};
+    s.people.push_back(p);
+  };
+  expectBad([&](Scenario& s) { recorded(s, {5.2, 1.0}); }, "people[2].trajectory[1]", "wall");
+  expectBad([&](Scenario& s) { recorded(s, {20.0, 1.0}); }, "people[2].trajectory[1]", "outside");
+  expectBad([&](Scenario& s) { recorded(s, {2.0, 6.0}); }, "people[2].trajectory[1]", "obstacles[0]");
+  {
+    Scenario r = ok_;
+    recorded(r, {3.5, 5.0});
+    EXPECT_NO_THROW(validateAgainstMap(r, map_, 0.45));
+  }
   // Waypoints of static people are ignored.
   Scenario s = ok_;
   s.people[0].waypoints = {{5.2, 1.0}};

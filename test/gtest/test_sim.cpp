@@ -5,6 +5,7 @@
 #include <cstring>
 #include <random>
 
+#include "dln/sim/recorded.hpp"
 #include "dln/sim/world.hpp"
 
 using dln::scenario::ObstacleShape;
@@ -422,4 +423,154 @@ TEST(StaticGrid, FanCastEqualsSingleRaysOnTheFoyer) {
     }
   }
   EXPECT_GT(compared, 20000);
+}
+
+// ------------------------------------------------------------------ recorded people
+
+namespace {
+
+using dln::scenario::TimedPoint;
+
+// A recorded person walking from a to b at constant speed between t0 and t1, sampled every 0.4 s
+// (the ETH/UCY annotation step) and at t1.
+dln::scenario::PersonSpec recordedWalk(Vec2 a, Vec2 b, double t0, double t1) {
+  dln::scenario::PersonSpec p;
+  const int n = static_cast<int>(std::ceil((t1 - t0) / 0.4 - 1e-9));
+  for (int i = 0; i <= n; ++i) {
+    const double t = std::min(t0 + 0.4 * i, t1);
+    const double u = (t - t0) / (t1 - t0);
+    p.trajectory.push_back(TimedPoint{t, a.x + u * (b.x - a.x), a.y + u * (b.y - a.y)});
+  }
+  p.start = {a.x, a.y};
+  return p;
+}
+
+}  // namespace
+
+TEST(RecordedTrajectory, InterpolatesBetweenSamples) {
+  const RecordedTrajectory tr({{1.0, 2.0, 2.0}, {1.4, 3.0, 2.0}, {2.2, 3.0, 4.0}});
+  EXPECT_EQ(tr.firstTime(), 1.0);
+  EXPECT_EQ(tr.lastTime(), 2.2);
+  const auto near = [](Vec2 a, double x, double y) {
+    EXPECT_NEAR(a.x, x, 1e-12);
+    EXPECT_NEAR(a.y, y, 1e-12);
+  };
+  near(tr.positionAt(1.0), 2.0, 2.0);
+  near(tr.positionAt(1.2), 2.5, 2.0);
+  near(tr.positionAt(1.4), 3.0, 2.0);
+  near(tr.positionAt(1.8), 3.0, 3.0);
+  near(tr.positionAt(2.2), 3.0, 4.0);
+  near(tr.positionAt(0.0), 2.0, 2.0);  // before: the first sample
+  near(tr.positionAt(9.0), 3.0, 4.0);  // after: the last
+  near(tr.velocityAt(1.2), 2.5, 0.0);
+  near(tr.velocityAt(1.4), 0.0, 2.5);  // at a sample: the segment that starts there
+  near(tr.velocityAt(2.2), 0.0, 2.5);  // at the last: the last segment
+  near(tr.velocityAt(0.9), 0.0, 0.0);
+  near(tr.velocityAt(2.3), 0.0, 0.0);
+  EXPECT_FALSE(tr.presentAt(0.99));
+  EXPECT_TRUE(tr.presentAt(1.0));
+  EXPECT_TRUE(tr.presentAt(2.2));
+  EXPECT_FALSE(tr.presentAt(2.21));
+  EXPECT_THROW(RecordedTrajectory({{0.0, 1.0, 1.0}}), TrajectoryError);
+  EXPECT_THROW(RecordedTrajectory({{0.0, 1.0, 1.0}, {0.0, 2.0, 1.0}}), TrajectoryError);
+  EXPECT_THROW(RecordedTrajectory({{0.4, 1.0, 1.0}, {0.0, 2.0, 1.0}}), TrajectoryError);
+  EXPECT_THROW(RecordedTrajectory({{0.0, 1.0, 1.0}, {0.4, std::nan(""), 1.0}}), TrajectoryError);
+}
+
+// A recorded person is out of the world (people(), scan, contacts) before its first sample's
+// time and after its last; in between it is exactly where its recording puts it.
+TEST(RecordedPeople, AppearWalkTheirRecordingAndLeave) {
+  Scenario s = scenarioAt(4.0, 10.0, 0.0);
+  s.people = {recordedWalk({7.0, 12.0}, {7.0, 8.0}, 1.0, 3.0)};  // crosses the beam at 0 rad at t = 2 s
+  World world(quietConfig(), room(), s);
+  const double r = world.config().people.model.person_radius;
+  const double laser_x = 4.0 + world.config().robot.laser_x;
+  int seen = 0;
+  for (int k = 0; k <= 45; ++k) {
+    const double t = world.time();
+    const auto people = world.people();
+    const bool boundary = std::abs(t - 1.0) < 1e-6 || std::abs(t - 3.0) < 1e-6;
+    if (!boundary) {
+      ASSERT_EQ(people.size(), (t > 1.0 && t < 3.0) ? 1u : 0u) << "t " << t;
+    }
+    if (!people.empty()) {
+      EXPECT_NEAR(people[0].x, 7.0, 1e-9) << "t " << t;
+      EXPECT_NEAR(people[0].y, 12.0 - 2.0 * (t - 1.0), 1e-9) << "t " << t;
+      EXPECT_EQ(people[0].id, 0);
+      EXPECT_FALSE(people[0].is_static);
+      if (!boundary) {
+        EXPECT_NEAR(people[0].vy, -2.0, 1e-6) << "t " << t;
+      }
+    }
+    const Scan scan = world.scan();
+    if (std::abs(t - 2.0) < 1e-6) {
+      EXPECT_NEAR(scan.ranges[539], 7.0 - laser_x - r, 2e-3);
+      ++seen;
+    } else if (t < 0.95 || t > 3.05) {
+      EXPECT_GT(scan.ranges[539], 10.0) << "t " << t;  // the far wall, nobody in between
+    }
+    world.step();
+  }
+  EXPECT_EQ(seen, 1);
+  EXPECT_EQ(world.robotState().contact_events, 0u);
+}
+
+// A recorded person walking straight through the robot's spot: replayed, it walks its
+// recording exactly and runs into the robot; reacting, it goes round the robot and is back on
+// its recording at the end.
+TEST(RecordedPeople, ReplayIgnoresTheRobotReactMakesWay) {
+  for (auto mode : {dln::scenario::RecordedMode::Replay, dln::scenario::RecordedMode::React}) {
+    const bool react = mode == dln::scenario::RecordedMode::React;
+    SCOPED_TRACE(react ? "react" : "replay");
+    Scenario s = scenarioAt(10.0, 10.0, M_PI / 2);
+    s.recorded_mode = mode;
+    s.people = {recordedWalk({4.0, 10.0}, {16.0, 10.0}, 0.0, 10.0)};
+    World world(quietConfig(), room(), s);
+    double min_robot = std::numeric_limits<double>::infinity();
+    double max_off_recording = 0.0;
+    Vec2 last{};
+    for (int k = 0; k < 100; ++k) {
+      world.step();
+      const auto people = world.people();
+      ASSERT_EQ(people.size(), 1u) << "t " << world.time();
+      const RobotState rs = world.robotState();
+      min_robot = std::min(min_robot, std::hypot(people[0].x - rs.x, people[0].y - rs.y));
+      const double expected_x = 4.0 + 1.2 * world.time();
+      max_off_recording = std::max(max_off_recording, std::hypot(people[0].x - expected_x, people[0].y - 10.0));
+      last = {people[0].x, people[0].y};
+    }
+    EXPECT_NEAR(world.time(), 10.0, 1e-9);
+    if (react) {
+      EXPECT_GT(min_robot, 0.7);  // person radius 0.25 + the robot's circumscribed radius 0.45
+      EXPECT_EQ(world.robotState().contact_events, 0u);
+      EXPECT_GT(max_off_recording, 0.5);  // it left its recording to go round
+      EXPECT_LT(std::hypot(last.x - 16.0, last.y - 10.0), 0.5);
+    } else {
+      EXPECT_LT(max_off_recording, 1e-6);
+      EXPECT_GE(world.robotState().contact_events, 1u);
+    }
+    world.step();
+    EXPECT_TRUE(world.people().empty());  // after its last sample
+  }
+}
+
+TEST(Determinism, RecordedCrowdRunsAreIdentical) {
+  for (auto mode : {dln::scenario::RecordedMode::Replay, dln::scenario::RecordedMode::React}) {
+    Scenario s = scenarioAt(4.0, 10.0, 0.0);
+    s.recorded_mode = mode;
+    for (int i = 0; i < 8; ++i) {
+      s.people.push_back(recordedWalk({6.0 + i, 3.0}, {6.0 + 0.5 * i, 17.0}, 0.4 * i, 12.0 + 0.4 * i));
+      s.people.push_back(recordedWalk({17.0, 4.0 + i}, {3.0, 15.0 - i}, 1.0 + 0.8 * i, 14.0));
+    }
+    World a(quietConfig(), room(), s);
+    World b(quietConfig(), room(), s);
+    for (int k = 0; k < 160; ++k) {
+      for (World* w : {&a, &b}) {
+        w->setCommand(0.5, 0.2 * std::sin(0.05 * k));
+        w->step();
+      }
+      ASSERT_EQ(a.stateHash(), b.stateHash()) << "tick " << k;
+    }
+    EXPECT_EQ(a.people().size(), b.people().size());
+  }
 }

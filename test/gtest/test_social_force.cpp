@@ -610,3 +610,96 @@ TEST(SocialForce, DenseCrowdStaysFiniteAndUnderTheSpeedCap) {
     }
   }
 }
+
+// ------------------------------------------------------------------ scripted, moving goals, absence
+
+namespace {
+sf::PersonConfig moving(sf::Motion motion, Vec2 start) {
+  sf::PersonConfig c;
+  c.start = start;
+  c.motion = motion;
+  return c;
+}
+}  // namespace
+
+// A MovingGoal person follows a goal walking at 1.2 m/s along x, a little behind it, and
+// draws nothing from the RNG; with the robot standing on the goal's line it keeps clear of
+// the robot's body and then catches up with the goal again.
+TEST(SocialForce, MovingGoalFollowsItsGoalAndMakesWayForTheRobot) {
+  for (bool robot_there : {false, true}) {
+    SCOPED_TRACE(testing::Message() << "robot " << robot_there);
+    std::mt19937_64 rng(3);
+    const std::mt19937_64 untouched = rng;
+    sf::SocialForceModel m;
+    m.addPerson(moving(sf::Motion::MovingGoal, {0, 0}), rng);
+    EXPECT_TRUE(rng == untouched);
+    const sf::RobotAgent robot{robot_there, {6, 0}, {0, 0}};
+    double min_robot = std::numeric_limits<double>::infinity();
+    double max_lag_late = 0.0;
+    for (int k = 0; k < 240; ++k) {  // 12 s
+      const double t_end = (k + 1) * kDt;
+      m.setMovingGoal(0, {1.2 * t_end, 0.0}, {1.2, 0.0});
+      m.step(kDt, robot, kNoObstacles);
+      const sf::Person& p = m.people()[0];
+      min_robot = std::min(min_robot, dist(p.position, robot.position));
+      if (t_end > 10.0) max_lag_late = std::max(max_lag_late, dist(p.position, {1.2 * t_end, 0.0}));
+      ASSERT_LE(speed(p.velocity), m.params().moving_goal_max_speed + 1e-9);
+    }
+    EXPECT_LT(max_lag_late, 0.2);
+    if (robot_there) {
+      EXPECT_GT(min_robot, m.params().person_radius + m.params().robot_radius);
+    } else {
+      EXPECT_LT(min_robot, 0.1);  // nothing in the way: right over the robot's spot
+    }
+  }
+}
+
+// A Scripted person is moved only by setState; others walk round it. An absent person
+// neither moves nor pushes anyone, and is not pushed.
+TEST(SocialForce, ScriptedAndAbsentPeople) {
+  std::mt19937_64 rng(4);
+  sf::SocialForceModel m;
+  m.addPerson(moving(sf::Motion::Scripted, {6, 0}), rng);
+  m.addPerson(walker({0, 0}, {{12, 0}}, 1.2), rng);
+  m.addPerson(walker({0, 5}, {{12, 5}}, 1.2), rng);
+  m.addPerson(standing({6, 5}), rng);
+  m.setPresent(3, false);
+  double min_scripted = std::numeric_limits<double>::infinity();
+  double max_off_line = 0.0;
+  for (int k = 0; k < 300 && !(m.people()[1].finished && m.people()[2].finished); ++k) {
+    m.step(kDt, kNoRobot, kNoObstacles);
+    EXPECT_EQ(m.people()[0].position.x, 6.0);
+    EXPECT_EQ(m.force(0, kNoRobot, kNoObstacles).x, 0.0);
+    min_scripted = std::min(min_scripted, dist(m.people()[1].position, {6, 0}));
+    max_off_line = std::max(max_off_line, std::abs(m.people()[2].position.y - 5.0));
+  }
+  EXPECT_TRUE(m.people()[1].finished && m.people()[2].finished);
+  EXPECT_GT(min_scripted, 2.0 * m.params().person_radius);  // walked round the scripted one
+  EXPECT_LT(max_off_line, 1e-6);                              // walked through the absent one
+  EXPECT_EQ(m.people()[3].position.x, 6.0);
+  m.setState(0, {7, 1}, {0.5, 0});
+  EXPECT_EQ(m.people()[0].position.x, 7.0);
+  EXPECT_EQ(m.people()[0].velocity.x, 0.5);
+  EXPECT_EQ(m.people()[0].yaw, 0.0);
+  // Leaving zeroes the velocity.
+  m.setPresent(0, false);
+  EXPECT_EQ(m.people()[0].velocity.x, 0.0);
+  EXPECT_FALSE(m.people()[0].present);
+}
+
+TEST(SocialForce, MovingGoalBadInput) {
+  std::mt19937_64 rng(5);
+  sf::SocialForceModel m;
+  m.addPerson(moving(sf::Motion::MovingGoal, {0, 0}), rng);
+  m.addPerson(walker({0, 0}, {{1, 0}}), rng);
+  EXPECT_THROW(m.setMovingGoal(0, {std::nan(""), 0}, {0, 0}), sf::ConfigError);
+  EXPECT_THROW(m.setMovingGoal(1, {1, 0}, {0, 0}), sf::ConfigError);  // a walker has waypoints, no moving goal
+  EXPECT_THROW(m.setMovingGoal(2, {1, 0}, {0, 0}), std::out_of_range);
+  EXPECT_THROW(m.setState(0, {0, 0}, {std::numeric_limits<double>::infinity(), 0}), sf::ConfigError);
+  sf::PersonConfig bad = moving(sf::Motion::Scripted, {0, 0});
+  bad.waypoints = {{1, 1}};
+  EXPECT_THROW(m.addPerson(bad, rng), sf::ConfigError);
+  sf::Params p;
+  p.moving_goal_time = 0.0;
+  EXPECT_THROW(sf::SocialForceModel{p}, sf::ConfigError);
+}

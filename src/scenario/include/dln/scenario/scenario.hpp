@@ -20,6 +20,13 @@ struct Pose2D {
   double yaw = 0.0;  // rad
 };
 
+// One sample of a recorded trajectory.
+struct TimedPoint {
+  double t = 0.0;  // s of episode time
+  double x = 0.0;  // m, map frame
+  double y = 0.0;  // m
+};
+
 enum class ObstacleShape { Box, Cylinder };
 
 // A static geometric obstacle standing on the floor (paper: 0.5-0.75 m boxes and cylinders).
@@ -34,7 +41,10 @@ struct Obstacle {
 };
 
 // One pedestrian. A static person stands at `start`; a walking one visits its
-// waypoints in order, from `start`, and starts over from the first when `loop`.
+// waypoints in order, from `start`, and starts over from the first when `loop`. A recorded
+// person (docs/scenarios.md#recorded-crowds) follows `trajectory`: it appears at its first
+// sample's time and leaves the world after its last; its `start` is the first sample's
+// position and it has no waypoints, speed, loop or group.
 struct PersonSpec {
   Point2D start;
   std::vector<Point2D> waypoints;
@@ -42,7 +52,15 @@ struct PersonSpec {
   bool is_static = false;
   bool loop = false;
   int group = -1;         // static people sharing a group id stand together (facing its centre); -1 = none
+  // Recorded samples: >= 2, times >= 0 s and strictly increasing, every number finite.
+  std::vector<TimedPoint> trajectory;
+  bool recorded() const { return !trajectory.empty(); }
 };
+
+// How recorded people move: replay walks each one along its recorded path exactly, blind to
+// the robot; react has the social force model walk it towards its recorded position of the
+// moment, so it makes way for the robot and for the others.
+enum class RecordedMode { Replay, React };
 
 struct Scenario {
   std::string source_path;    // file it was read from ("" when built in code)
@@ -55,6 +73,7 @@ struct Scenario {
   Point2D goal;
   std::vector<Obstacle> obstacles;
   std::vector<PersonSpec> people;
+  RecordedMode recorded_mode = RecordedMode::Replay;  // YAML recorded_mode: replay (default) or react
 };
 
 // Occupancy grid as ROS uses it: row 0 is the bottom of the image (lowest y).

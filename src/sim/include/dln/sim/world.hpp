@@ -74,6 +74,7 @@ class World {
   Odometry odometry() const { return odom_; }
   // map -> odom (the localisation correction): true pose composed with inverse odometry.
   Pose2 mapToOdom() const;
+  // The people in the world now (recorded people only between their first and last sample).
   std::vector<PersonState> people() const;
   // Lidar scan at the current state (draws noise from the world's RNG when enabled).
   Scan scan();
@@ -107,6 +108,7 @@ class World {
   double time_ = 0.0;
   uint64_t tick_ = 0;
   uint64_t substep_ = 0;
+  uint64_t people_updates_ = 0;        // social force steps so far; people's time = this * update_period
   Odometry odom_;
   bool tipped_ = false;
   bool contact_this_tick_ = false;

@@ -67,7 +67,19 @@ struct Params {
                                         // the near-singular ellipse gradient from blowing up at dt ~ 0.1 s
   // --- waypoints
   double waypoint_tolerance = 0.5;      // m, a waypoint counts as reached within this distance
+  // --- moving goals (recorded people in react mode): the desired velocity is the goal's own
+  // velocity plus the gap to the goal closed in moving_goal_time, capped at
+  // moving_goal_max_speed, which also caps the walking speed (own choice: a tracking law,
+  // so a person follows its recorded path where nothing is in the way and leaves it where
+  // the robot or another person is)
+  double moving_goal_time = 1.0;        // s, time constant of closing the gap to the goal
+  double moving_goal_max_speed = 2.5;   // m/s, cap on the desired and the actual speed
 };
+
+// How a person moves. Walk: the HM95 walker (static, or along its waypoints). Scripted: the
+// caller sets position and velocity (setState) and the model only lets others react to it.
+// MovingGoal: the model moves it towards a goal that the caller moves (setMovingGoal).
+enum class Motion { Walk, Scripted, MovingGoal };
 
 struct PersonConfig {
   Vec2 start;
@@ -79,6 +91,12 @@ struct PersonConfig {
   // else it keeps `yaw`. A walking person starts facing its first waypoint.
   std::optional<Vec2> facing_point;
   double yaw = 0.0;              // rad
+  // Scripted and MovingGoal people need no waypoints and draw no desired speed; a MovingGoal
+  // person walks towards `start` until the caller gives it a goal.
+  Motion motion = Motion::Walk;
+  // An absent person is out of the world: it neither moves nor feels nor exerts any force
+  // (recorded people before their first and after their last sample).
+  bool present = true;
 };
 
 struct Person {
@@ -92,6 +110,10 @@ struct Person {
   std::vector<Vec2> waypoints;
   size_t next_waypoint = 0;      // index into waypoints of the one walked to
   bool finished = false;         // reached its last waypoint (non-looping); then stands still for ever
+  Motion motion = Motion::Walk;
+  bool present = true;
+  Vec2 goal;                     // m, MovingGoal: where the person should be now
+  Vec2 goal_velocity;            // m/s, MovingGoal: the goal's velocity
 };
 
 // The robot as an agent people react to (they do not know its intent: its velocity only
@@ -125,14 +147,24 @@ class SocialForceModel {
   // negative desired speed).
   int addPerson(const PersonConfig& config, std::mt19937_64& rng);
 
+  // Puts person `index` in or out of the world. Leaving zeroes its velocity; it stays where
+  // it was until it comes back (setState moves it). Throws std::out_of_range on a bad index.
+  void setPresent(size_t index, bool present);
+  // Position and velocity of a person, e.g. a Scripted one each step or any one when it
+  // appears. Throws ConfigError on non-finite values, std::out_of_range on a bad index.
+  void setState(size_t index, Vec2 position, Vec2 velocity);
+  // The goal of a MovingGoal person: where it should be now and how fast that point moves.
+  // Throws ConfigError on non-finite values or a person of another Motion.
+  void setMovingGoal(size_t index, Vec2 goal, Vec2 goal_velocity);
+
   // Advances every walking person by dt seconds: all forces are taken from the state at the
   // start of the step, then v += a dt (speed capped), x += v dt (semi-implicit Euler).
-  // Static and finished people do not move. Throws ConfigError (state unchanged) on dt <= 0,
+  // Static, finished, Scripted and absent people do not move. Throws ConfigError (state unchanged) on dt <= 0,
   // non-finite dt, robot state or obstacle points.
   void step(double dt, const RobotAgent& robot, const ObstacleQuery& obstacles);
 
   // The acceleration (m/s^2, capped at max_acceleration) that step() would apply to person
-  // `index` in the current state; zero for static and finished people. Exposed for tests and
+  // `index` in the current state; zero for static, finished, Scripted and absent people. Exposed for tests and
   // visualisation. Throws std::out_of_range on a bad index.
   Vec2 force(size_t index, const RobotAgent& robot, const ObstacleQuery& obstacles) const;
 
@@ -148,6 +180,8 @@ class SocialForceModel {
   Vec2 robotForce(const Person& p, Vec2 desired_dir, const RobotAgent& robot) const;
   Vec2 obstacleForce(const Person& p, const ObstacleQuery& obstacles, std::vector<Vec2>& scratch) const;
   Vec2 desiredDirection(const Person& p) const;
+  Vec2 desiredVelocity(const Person& p) const;  // MovingGoal only
+  bool moves(const Person& p) const;
   void advanceWaypoints(Person& p) const;
 
   Params params_;
