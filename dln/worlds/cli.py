@@ -3,6 +3,7 @@
     scenarios list
     scenarios generate --suite E4 --split test [--out DIR] [--limit N]   (split: train, test, val)
     scenarios generate --suite B --split val [--size 20x15]   (a building suite: maps beside the scenarios)
+    scenarios generate --suite C1 --split val                 (a recorded-crowd suite: C1 replay, C2 react)
     scenarios render SCENARIO.yaml [--out FILE.png]
 
 Exit status: 0, 1 for a bad scenario file or suite, 2 for bad usage or a building size or
@@ -15,6 +16,7 @@ import sys
 import time
 
 from dln.worlds import buildings
+from dln.worlds import crowds
 from dln.worlds import generator
 
 PROG = "scenarios"
@@ -60,7 +62,23 @@ def cmd_list(args):
                  seed_ranges(name).replace("val ", "")))
     for name in buildings.building_suites():
         print(_building_line(name))
+    for name in crowds.crowd_suites():
+        print(_crowd_line(name))
     return 0
+
+
+def _crowd_line(name):
+    """One line of `list` for a recorded-crowd suite."""
+    v = crowds.crowd_info(name)
+    splits = []
+    for split in generator.SPLITS:
+        seeds = crowds.crowd_seeds(name, split)
+        if seeds:
+            a, b = v["periods"][split]
+            splits.append("%d %s (seeds %d-%d, windows in %g-%g s)" % (len(seeds), split, seeds[0], seeds[-1], a, b))
+    base = "" if v["draw_as"] == name else ", the scenarios of %s" % v["draw_as"]
+    return ("crowd suite %s (not in Table I, recorded pedestrians): map %s, %s, people %s, %g s windows%s; %s"
+            % (name, v["map"], os.path.basename(v["recording"]), v["mode"], v["time_limit"], base, ", ".join(splits)))
 
 
 def _building_line(name):
@@ -116,7 +134,7 @@ def cmd_generate(args):
               % (PROG, ", ".join(buildings.building_suites()), args.suite), file=sys.stderr)
         return 2
     known = list(generator.suites()) + list(generator.recovery_suites()) + list(generator.validation_suites()) \
-        + list(buildings.building_suites())
+        + list(buildings.building_suites()) + list(crowds.crowd_suites())
     if args.suite == "all":     # Table I, and the validation suites for the val split
         names = list(generator.suites())
         if args.split == "val":
@@ -142,6 +160,13 @@ def cmd_generate(args):
         t0 = time.time()
         scns = generator.generate_suite(suite, args.split, limit=len(seeds))
         generator.write_scenarios(scns, out)
+        if suite in crowds.crowd_suites():
+            windows = [crowds.window(suite, s["seed"]) for s in scns]
+            print("%s %s: wrote %d scenarios (seeds %d-%d, map %s, %s people, windows in %g-%g s of %s) to %s in %.1f s"
+                  % (suite, args.split, len(scns), seeds[0], seeds[-1], generator.suite_info(suite)["map"],
+                     scns[0]["recorded_mode"], min(w[0] for w in windows), max(w[1] for w in windows),
+                     os.path.basename(generator.suite_info(suite)["recording"]), _rel(out), time.time() - t0))
+            continue
         print("%s %s: wrote %d scenarios (seeds %d-%d, map %s) to %s in %.1f s"
               % (suite, args.split, len(scns), seeds[0], seeds[-1],
                  generator.suite_info(suite)["map"], _rel(out), time.time() - t0))
@@ -170,8 +195,8 @@ def main(argv=None):
     p = sub.add_parser("list", help="print the suites with their counts and seeds")
     p.set_defaults(fn=cmd_list)
     p = sub.add_parser("generate", help="write one YAML per scenario of a suite's split")
-    p.add_argument("--suite", required=True, help="E1..E7, R4, V7, B (generated buildings), or all "
-                   "(E1..E7; with --split val also V7)")
+    p.add_argument("--suite", required=True, help="E1..E7, R4, V7, B (generated buildings), C1, C2 (recorded "
+                   "crowds), or all (E1..E7; with --split val also V7)")
     p.add_argument("--split", required=True, choices=generator.SPLITS,
                    help="train, test (Table I's counts) or val (tuning and choosing only)")
     p.add_argument("--out", help="output folder (default worlds/generated/<suite>_<split>/)")

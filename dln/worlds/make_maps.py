@@ -245,7 +245,32 @@ def office():
     return c
 
 
-MAPS = {"foyer": foyer, "lab": lab, "office": office}
+# The plaza holds the UCY zara01 recording (test/data/crowds_zara01.txt, about 15.6 x 12.8 m)
+# shifted by PLAZA_OFFSET: its pedestrians walk x in [2.16, 17.78], y in [2.33, 15.09], about
+# 2 m from every wall. Benches and planters stand only in that margin, where nobody walks.
+PLAZA_OFFSET = (2.3, 2.7)   # m, added to the recording's (x, y)
+
+
+def plaza():
+    """Open pedestrian plaza for the recorded crowds: 19.6 x 17.0 m inside 0.2 m walls.
+
+    The recording's pedestrians cross it east-west (a pavement in front of a shop in the
+    original video, whose door was near the north-east); a bench stands against the west and
+    the east wall and a round planter in each corner, all in the 2 m margin round the walked
+    area. The robot's starts and goals lie in the south and north margins
+    (dln/worlds/crowds).
+    """
+    c = Canvas(20.0, 17.4)          # 400 x 348 cells
+    t = 0.2
+    c.outer_walls(t)                # inside: x in [0.2, 19.8], y in [0.2, 17.2]
+    c.box(0.2, 6.5, 0.8, 10.5)      # bench, west wall
+    c.box(19.2, 6.5, 19.8, 10.5)    # bench, east wall
+    for x, y in ((1.2, 1.2), (18.8, 1.2), (1.2, 16.2), (18.8, 16.2)):
+        c.circle(x, y, 0.5)         # planters
+    return c
+
+
+MAPS = {"foyer": foyer, "lab": lab, "office": office, "plaza": plaza}
 DOORS = {"office": OFFICE_DOORS}
 
 

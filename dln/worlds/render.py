@@ -1,6 +1,7 @@
 """Top-down picture of a scenario (matplotlib, Agg backend): map, obstacles (true shapes),
-static people by group, walking people with their looping routes, the robot's start
-(with heading) and goal, and the robot's shortest route around everything static.
+static people by group, walking people with their looping routes, recorded people with their
+paths in the episode, the robot's start (with heading) and goal, and the robot's shortest
+route around everything static.
 
     from dln.worlds import render
     render.render_scenario(scenario_dict, "out.png")
@@ -40,6 +41,28 @@ def _arrow(ax, a, b, color):
                 arrowprops=dict(arrowstyle="-|>", color=color, lw=1.2, mutation_scale=13))
 
 
+RECORDED_COLOR = "#8c564b"
+
+
+def _draw_recorded(ax, recorded):
+    """Recorded people: each one's path in the episode (thin line, an arrow at its end), a disc
+    where it stands at t = 0 or a ring where it appears later. Returns how many are there at
+    t = 0."""
+    at_start = 0
+    for p in recorded:
+        a = np.asarray(p["trajectory"], dtype=np.float64)
+        ax.plot(a[:, 1], a[:, 2], "-", color=RECORDED_COLOR, lw=0.9, alpha=0.55, zorder=4)
+        if len(a) >= 2:
+            _arrow(ax, a[-2, 1:], a[-1, 1:] + 3.0 * (a[-1, 1:] - a[-2, 1:]), RECORDED_COLOR)
+        if a[0, 0] <= 0.0:
+            at_start += 1
+            ax.add_patch(patches.Circle(a[0, 1:], generator.PERSON_RADIUS, fc=RECORDED_COLOR, ec="black",
+                                        lw=0.8, zorder=5))
+        else:
+            ax.add_patch(patches.Circle(a[0, 1:], 0.12, fc="white", ec=RECORDED_COLOR, lw=1.0, zorder=5))
+    return at_start
+
+
 def render_scenario(scn, out_path, dpi=110, show_route=True, overlay=None, subtitle=None):
     """Draws scenario `scn` (a dict in the scenario schema) to a PNG at out_path.
     overlay(ax), if given, draws more (e.g. an episode's trajectory) before saving."""
@@ -66,6 +89,9 @@ def render_scenario(scn, out_path, dpi=110, show_route=True, overlay=None, subti
                                         ec="#7a4a00", lw=1.0, zorder=3))
 
     people = scn.get("people", []) or []
+    recorded = [p for p in people if "trajectory" in p]
+    people = [p for p in people if "trajectory" not in p]
+    at_start = _draw_recorded(ax, recorded)
     groups = {}
     for p in people:
         if p.get("static"):
@@ -126,22 +152,35 @@ def render_scenario(scn, out_path, dpi=110, show_route=True, overlay=None, subti
     n_walk = len(people) - n_static
     dist = math.hypot(gx - sx, gy - sy)
     title = scn.get("name") or "%s seed %d" % (scn.get("suite", "scenario"), scn["seed"])
-    ax.set_title("%s   (map %s, seed %d)\n%d obstacles, %d static people in %d group%s, "
-                 "%d walking, start-goal %.1f m, time limit %.0f s"
-                 % (title, grid.name, scn["seed"], len(scn.get("obstacles", []) or []),
-                    n_static, len(groups), "" if len(groups) == 1 else "s", n_walk, dist,
-                    scn.get("time_limit", 90.0)),
+    if recorded:
+        what = "%d recorded people (%s, %d there at t = 0)" % (
+            len(recorded), scn.get("recorded_mode", "replay"), at_start)
+    else:
+        what = "%d obstacles, %d static people in %d group%s, %d walking" % (
+            len(scn.get("obstacles", []) or []), n_static, len(groups), "" if len(groups) == 1 else "s", n_walk)
+    ax.set_title("%s   (map %s, seed %d)\n%s, start-goal %.1f m, time limit %.0f s"
+                 % (title, grid.name, scn["seed"], what, dist, scn.get("time_limit", 90.0)),
                  fontsize=10)
     handles = [
         Line2D([], [], marker="o", ls="", mfc="#4a90d9", mec="#0b3d91", ms=9, label="robot start"),
         Line2D([], [], marker="*", ls="", color="#2ca02c", mec="#145214", ms=12, label="goal"),
         Line2D([], [], ls=":", color="#4a90d9", lw=1.6, label="robot route (inflated)"),
-        Line2D([], [], marker="s", ls="", mfc="#f2a541", mec="#7a4a00", ms=8, label="obstacle"),
-        Line2D([], [], marker="o", ls="", mfc=GROUP_COLORS[0], mec="black", ms=7,
-               label="static person (group)"),
-        Line2D([], [], marker="o", ls="-", color=WALK_COLORS[0], mec="black", ms=7,
-               label="walking person + loop"),
     ]
+    if recorded:
+        handles += [
+            Line2D([], [], marker="o", ls="-", color=RECORDED_COLOR, mec="black", ms=7,
+                   label="recorded person at t = 0 + path"),
+            Line2D([], [], marker="o", ls="-", color=RECORDED_COLOR, mfc="white", ms=6,
+                   label="appears later (o) + path"),
+        ]
+    else:
+        handles += [
+            Line2D([], [], marker="s", ls="", mfc="#f2a541", mec="#7a4a00", ms=8, label="obstacle"),
+            Line2D([], [], marker="o", ls="", mfc=GROUP_COLORS[0], mec="black", ms=7,
+                   label="static person (group)"),
+            Line2D([], [], marker="o", ls="-", color=WALK_COLORS[0], mec="black", ms=7,
+                   label="walking person + loop"),
+        ]
     if overlay is not None:
         handles += overlay(ax) or []
     if subtitle:

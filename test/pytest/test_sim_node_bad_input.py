@@ -37,6 +37,10 @@ def fatal_lines(result):
         (GOOD.replace("[20.5, 16.6]", "[12.85, 11.55]"), "goal"),  # inside a pillar
         (GOOD + "obstacles:\n  - {type: box, center: [9.2, 9.0], size: [0.6, 0.6, 0.6]}\n", "start"),
         (GOOD + "people:\n  - {start: [12.0, 9.0], waypoints: [[12.0, nan]]}\n", "people[0].waypoints[0]"),
+        (GOOD + "people:\n  - {trajectory: [[0.0, 12.0, 9.0], [0.4, 12.5, 9.0], [0.4, 13.0, 9.0]]}\n",
+         "people[0].trajectory[2][0]"),  # a recorded person's time that does not increase
+        (GOOD + "people:\n  - {trajectory: [[0.0, 12.0, 9.0], [0.4, .nan, 9.0]]}\n", "people[0].trajectory[1][1]"),
+        (GOOD + "recorded_mode: walk\n", "recorded_mode"),
     ],
 )
 def test_bad_scenario_fails_fast_with_one_line(master, tmp_path, text, field):

@@ -66,3 +66,17 @@ validation_suites:
 building_suites:
   B: {size: [20.0, 15.0], per_building: 5, obstacles: 3, static_people: 2, door_people: 1, corridor_people: 1,
       moving_people: 1, pacing_people: 2, train: 500, test: 0, val: 100}
+
+# Not in the paper: recorded crowds (dln/worlds/crowds, docs/scenarios.md#recorded-crowds).
+# The pedestrians of the UCY zara01 recording (test/data/crowds_zara01.txt, Lerner,
+# Chrysanthou & Lischinski 2007) walk the plaza map, shifted by offset [dx, dy] m; the robot
+# crosses them from the south to the north margin or back. The seed of scenario i picks a
+# window of time_limit seconds of the recording, starting on an annotated frame, inside its
+# split's period (s of the recording; the periods of two splits never overlap), then start,
+# goal and yaw. mode: replay walks each person along its recording exactly (blind to the
+# robot), react walks it towards its recorded position of the moment with the social force
+# model (it makes way). C2 is C1 with mode react: the same windows, starts and goals.
+crowd_suites:
+  C1: {map: plaza, recording: test/data/crowds_zara01.txt, offset: [2.3, 2.7], mode: replay, time_limit: 60.0,
+       periods: {val: [0.0, 180.0], test: [180.4, 360.4]}, train: 0, test: 25, val: 25}
+  C2: {base: C1, mode: react}

@@ -54,7 +54,7 @@ from dln.worlds.generator.constants import (  # noqa: F401
     ATTEMPTS, BOX_SIDE, CAREFUL_PAD, CROSSING_CLEARANCE, CYL_RADIUS, DETOUR_EXTRA, DETOUR_FACTOR, GENERATED_DIR,
     GROUP_ROUTE_DIST, HEIGHT, INFLATION, MAPS_DIR, MAX_ROUTE_LENGTH, MAX_START_GOAL, MIN_START_GOAL,
     OBSTACLE_ROUTE_DIST, OBSTACLE_START_GOAL, PERSON_RADIUS, PERSON_START_GOAL, RECOVERY_CLEAR, RECOVERY_GAP,
-    RECOVERY_HEADING, RECOVERY_PEOPLE, RECOVERY_WALL, REQUIRED_KEYS, ROBOT_BOX, ROBOT_RADIUS, SCENARIO_KEYS,
+    RECORDED_MODES, RECOVERY_HEADING, RECOVERY_PEOPLE, RECOVERY_WALL, REQUIRED_KEYS, ROBOT_BOX, ROBOT_RADIUS, SCENARIO_KEYS,
     SPLITS, START_WALL_CLEARANCE, SUITES_FILE, SUITES_VERSION, TIME_LIMIT, WALK_ANGLES, WALK_CLEARANCE,
     WALK_GOAL_DIST, WALK_HALF, WALK_SPEED, WALK_START_DIST, WALK_STATIC_DIST, WORLDS_DIR)
 from dln.worlds.generator.errors import ScenarioError  # noqa: F401
@@ -68,7 +68,8 @@ from dln.worlds.generator.routes import (  # noqa: F401
     route_free_mask, shortest_route, static_route)
 from dln.worlds.generator.scenarios import generate, generate_suite, stable_rng  # noqa: F401
 from dln.worlds.generator.suite_file import (  # noqa: F401
-    _check_suites_file, recovery_suites, scenario_name, suite_info, suite_seeds, suites, validation_suites)
+    _check_suites_file, crowd_suite_names, recovery_suites, scenario_name, suite_info, suite_seeds, suites,
+    validation_suites)
 from dln.worlds.generator.validation import (  # noqa: F401
     GOAL_CLEARANCE, goal_problem, load_scenario, read_text, validate_scenario)
 from dln.worlds.generator.walkers import walk_clearance  # noqa: F401

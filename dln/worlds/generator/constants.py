@@ -57,6 +57,7 @@ SPLITS = ("train", "test", "val")   # val: choosing and tuning only, never train
 SUITES_VERSION = 2
 ATTEMPTS = 400   # start/goal draws before a seed counts as impossible (lab and office need many)
 
-SCENARIO_KEYS = ("name", "suite", "map", "seed", "time_limit", "start", "goal",
+SCENARIO_KEYS = ("name", "suite", "map", "seed", "time_limit", "start", "goal", "recorded_mode",
                  "obstacles", "people")
+RECORDED_MODES = ("replay", "react")   # recorded_mode (default replay): how recorded people move
 REQUIRED_KEYS = ("map", "seed", "start", "goal")

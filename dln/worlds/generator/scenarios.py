@@ -20,11 +20,15 @@ def stable_rng(suite, seed):
 
 
 def generate(suite, seed, name=None):
-    """The scenario of (suite, seed): a dict in the scenario schema (see the package doc)."""
+    """The scenario of (suite, seed): a dict in the scenario schema (see the package doc); a
+    crowd suite's is dln.worlds.crowds.crowd_scenario's."""
     info = suite_info(suite)
     seed = int(seed)
     if seed < 0:
         raise ValueError("seed must be >= 0")
+    if "recording" in info:
+        from dln.worlds.crowds import crowd_scenario
+        return crowd_scenario(suite, seed, name)
     grid = load_map(info["map"])
     rng = stable_rng(suite, seed)
     for _attempt in range(ATTEMPTS):

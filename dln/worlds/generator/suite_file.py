@@ -49,7 +49,7 @@ def _check_suites_file(data):
         if not count(first):
             bad("seeds.%s.first_seed" % split, "must be an integer >= 0")
     blocks = [("suites", data["suites"])]
-    for block in ("recovery_suites", "validation_suites", "building_suites"):
+    for block in ("recovery_suites", "validation_suites", "building_suites", "crowd_suites"):
         v = data.get(block)
         if v is not None and not isinstance(v, dict):
             bad(block, "must be a mapping")
@@ -95,20 +95,29 @@ def validation_suites():
     return {k: dict(v) for k, v in (_suites_file().get("validation_suites") or {}).items()}
 
 
+def crowd_suite_names():
+    """The names of crowd_suites in suites.yaml (dln.worlds.crowds reads their entries)."""
+    return list(_suites_file().get("crowd_suites") or {})
+
+
 def suite_info(suite):
     """The suite's entry, with a count for every split (0 when the file gives none); a
     recovery suite gets its base suite's counts and map, plus its own split counts and
-    ``start: near_obstacle``."""
+    ``start: near_obstacle``; a crowd suite's is dln.worlds.crowds.crowd_info's."""
     s = suites()
     v = validation_suites()
     if suite in s:
         info = s[suite]
     elif suite in v:
         info = v[suite]
+    elif suite in crowd_suite_names():
+        from dln.worlds.crowds import crowd_info
+        info = crowd_info(suite)
     else:
         r = recovery_suites()
         if suite not in r:
-            raise KeyError("unknown suite %r (known: %s)" % (suite, ", ".join(list(s) + list(r) + list(v))))
+            raise KeyError("unknown suite %r (known: %s)"
+                           % (suite, ", ".join(list(s) + list(r) + list(v) + crowd_suite_names())))
         base = r[suite]["base"]
         if base not in s:
             raise KeyError("recovery suite %r: unknown base suite %r" % (suite, base))

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import yaml
 
-from dln.worlds.generator.constants import REQUIRED_KEYS, ROBOT_RADIUS, SCENARIO_KEYS
+from dln.worlds.generator.constants import RECORDED_MODES, REQUIRED_KEYS, ROBOT_RADIUS, SCENARIO_KEYS
 from dln.worlds.generator.errors import ScenarioError
 from dln.worlds.generator.geometry import obstacle_distance
 from dln.worlds.generator.gridmap import load_map
@@ -55,6 +55,8 @@ def _check_fields(scn, bad):
         bad("start", "must be [x, y, yaw]")
     if not _vec(scn["goal"], 2):
         bad("goal", "must be [x, y]")
+    if "recorded_mode" in scn and scn["recorded_mode"] not in RECORDED_MODES:
+        bad("recorded_mode", "must be %s, got %r" % (" or ".join(RECORDED_MODES), scn["recorded_mode"]))
 
 
 def _check_obstacles(obstacles, bad):
@@ -81,14 +83,42 @@ def _check_obstacles(obstacles, bad):
                     bad("%s.%s" % (f, k), "must be a number > 0")
 
 
+def _check_trajectory(p, f, bad):
+    """A recorded person: only `trajectory`, >= 2 samples [t, x, y] of finite numbers, times
+    >= 0 s and strictly increasing."""
+    for k in p:
+        if k != "trajectory":
+            bad("%s.%s" % (f, k), "unknown field for a recorded person (it has only trajectory)")
+    samples = p["trajectory"]
+    f += ".trajectory"
+    if not isinstance(samples, list) or len(samples) < 2:
+        bad(f, "must be a list of at least 2 samples [t, x, y]")
+    for j, q in enumerate(samples):
+        g = "%s[%d]" % (f, j)
+        if not (isinstance(q, list) and len(q) == 3):
+            bad(g, "must be [t, x, y]")
+        for k, v in enumerate(q):
+            if not _is_num(v):
+                bad("%s[%d]" % (g, k), "must be a finite number, got %r" % (v,))
+        if j == 0 and q[0] < 0:
+            bad(g + "[0]", "time must be >= 0 s, got %r" % q[0])
+        if j > 0 and not q[0] > samples[j - 1][0]:
+            bad(g + "[0]", "time %r s is not after the previous sample's %r s (times must increase)"
+                % (q[0], samples[j - 1][0]))
+
+
 def _check_people(people, bad):
-    """Every person: standing (with an optional group) or walking (waypoints, speed, loop)."""
+    """Every person: standing (with an optional group), walking (waypoints, speed, loop) or
+    recorded (trajectory)."""
     for i, p in enumerate(people):
         f = "people[%d]" % i
         if not isinstance(p, dict):
             bad(f, "must be a mapping")
+        if "trajectory" in p:
+            _check_trajectory(p, f, bad)
+            continue
         for k in p:
-            if k not in ("start", "waypoints", "speed", "loop", "static", "group"):
+            if k not in ("start", "waypoints", "speed", "loop", "static", "group", "trajectory"):
                 bad("%s.%s" % (f, k), "unknown field")
         if not _vec(p.get("start"), 2):
             bad(f + ".start", "must be [x, y]")
