@@ -19,6 +19,7 @@ from dln.worlds.generator.constants import SPLITS
 from dln.worlds.generator.errors import ScenarioError
 from dln.worlds.generator.suite_file import _suites_file, _suites_where, scenario_name
 
+
 def crowd_suites():
     """{name: entry} of crowd_suites in suites.yaml, in file order (as written: a suite with
     `base` holds only its own fields)."""
@@ -144,15 +145,15 @@ def _draw(name, seed):
     raise ScenarioError("%s seed %d: no start and goal clear of the people in %d windows" % (name, seed, WINDOWS))
 
 
-def crowd_scenario(name, seed, scenario_name_=None):
-    """The scenario of (suite, seed): a dict in the scenario schema with `recorded_mode` and one
-    `trajectory` person per pedestrian of the window."""
-    info = crowd_info(name)
-    (_t0, _t1), start, goal, people = _draw(name, int(seed))
+def crowd_scenario(suite, seed, name=None):
+    """The scenario of (suite, seed), named `name` if given: a dict in the scenario schema with
+    `recorded_mode` and one `trajectory` person per pedestrian of the window."""
+    info = crowd_info(suite)
+    (_t0, _t1), start, goal, people = _draw(suite, int(seed))
     scn = {}
-    if scenario_name_:
-        scn["name"] = scenario_name_
-    scn.update({"suite": name, "map": info["map"], "seed": int(seed), "time_limit": float(info["time_limit"]),
+    if name:
+        scn["name"] = name
+    scn.update({"suite": suite, "map": info["map"], "seed": int(seed), "time_limit": float(info["time_limit"]),
                 "start": list(start), "goal": list(goal), "recorded_mode": info["mode"], "obstacles": [],
                 "people": [{"trajectory": [list(s) for s in p]} for p in people]})
     return scn
