@@ -12,3 +12,6 @@ lookahead: 3.0                # m
 goal_stop_distance: 0.3       # m: (0, 0) this close to the path's end, inside robot.yaml's goal_tolerance
 # max_linear_speed / max_angular_speed default to config/robot.yaml's speed limits.
 replan_on_cut_off: false       # the DWA re-plans only when stuck; the global planner owns the route (decision 0030)
+social_patience: 8.0          # s without progress before the social relief (decision 0031)
+social_relief: 0.2
+progress_timeout: 15.0        # s without progress -> re-plan + recovery

@@ -1,7 +1,8 @@
 # The privileged expert's DWA (keys are navstack_node's ~expert/NAME), over
-# DwaConfig::expert(): the true people, a 3 s horizon, social weight 9 with social patience.
-sim_time: 3.0                 # s
-social_weight: 9.0
+# DwaConfig::expert(): the true people, the baseline's 2 s horizon and social weight 6, with
+# social patience (decision 0031: a 3 s horizon and weight 9 held it in doors and corridors).
+sim_time: 2.0                 # s
+social_weight: 6.0
 social_patience: 8.0          # s without progress before the social relief
 social_relief: 0.2
 progress_timeout: 15.0        # s without progress -> re-plan + recovery

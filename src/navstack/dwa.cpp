@@ -67,13 +67,12 @@ void DwaConfig::validate() const {
 DwaConfig DwaConfig::expert() {
   DwaConfig c;
   // people as the costmap's snapshot, not predicted: stopping for predicted people lets them
-  // walk into the robot's personal space; the higher social weight keeps it farther from
-  // them, and the patience keeps one standing in the way from stopping the robot for good
+  // walk into the robot's personal space; the patience keeps one standing in the way from
+  // stopping the robot for good. The baseline's horizon and social weight: a 3 s horizon and
+  // a weight of 9 held it in doors and corridors (decision 0031)
   c.predict_people = false;
-  c.social_weight = 9.0;
   c.social_patience = 8.0;
   c.social_relief = 0.2;
-  c.sim_time = 3.0;
   c.progress_timeout = 15.0;
   c.recovery_backup_first = true;
   return c;

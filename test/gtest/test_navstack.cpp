@@ -811,9 +811,12 @@ Loop doorway(const DwaConfig& config, double px, double py) {
 }  // namespace
 
 TEST(Dwa, SocialPatienceGetsPastAPersonStandingInADoorway) {
-  // the expert's social weight (9) makes waiting outside the person's personal space cheaper
-  // than passing them in the door: without patience the robot waits until the episode ends
+  // a social weight of 9 over a 3 s horizon (the expert of versions 0.10-0.13) makes waiting
+  // outside the person's personal space cheaper than passing them in the door: without
+  // patience the robot waits until the episode ends
   DwaConfig patient = DwaConfig::expert();
+  patient.social_weight = 9.0;
+  patient.sim_time = 3.0;
   ASSERT_GT(patient.social_patience, 0.0);
   DwaConfig impatient = patient;
   impatient.social_patience = 0.0;

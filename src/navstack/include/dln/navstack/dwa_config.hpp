@@ -78,9 +78,9 @@ struct DwaConfig {
   double path_search_ahead = 8.0;        // m
 
   void validate() const;  // throws ConfigError
-  // The privileged expert (the caller passes it the true people): 3 s horizon, social weight
-  // 9 (1.5x the baseline's) with social patience (8 s, x 0.2), a progress watch, backing up
-  // before turning away. People seen as a snapshot, as by the baseline, not predicted: a robot
+  // The privileged expert (the caller passes it the true people): the baseline's 2 s horizon
+  // and social weight, with social patience (8 s, x 0.2), a progress watch, backing up before
+  // turning away. People seen as a snapshot, as by the baseline, not predicted: a robot
   // that stops for predicted people lets them walk into its personal space.
   static DwaConfig expert();
 };
