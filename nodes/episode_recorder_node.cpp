@@ -43,7 +43,7 @@ namespace rec = dln::recording;
 
 const char* const kDefaultTopics =
     "/scan /odom /tf /tf_static /tracked_persons /global_plan /global_plan/sampled /global_plan/subgoal /global_plan/status /cmd_vel "
-    "/sim/state /sim/episode /clock /map /local_plan /attention /deep_nav/markers /dagger/label";
+    "/sim/state /sim/episode /clock /map /local_plan /attention /deep_nav/markers /dagger/label /navstack/recovery";
 const char* const kStateTopic = "/sim/state";
 
 struct Recorded {

@@ -25,6 +25,7 @@
 #include <map>
 #include <memory>
 
+#include "deep_local_nav/NavstackRecovery.h"
 #include "deep_local_nav/PlannerStatus.h"
 #include "deep_local_nav/SimState.h"
 #include "deep_local_nav/TrackedPersons.h"
@@ -61,6 +62,7 @@ class NavstackNode {
     if (params_.publish_stamped) stamped_pub_ = nh.advertise<geometry_msgs::TwistStamped>("cmd_vel/stamped", 10);
     traj_pub_ = nh.advertise<nav_msgs::Path>("navstack/trajectory", 10);
     costmap_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("navstack/costmap", 1);
+    recovery_pub_ = nh.advertise<deep_local_nav::NavstackRecovery>("navstack/recovery", 10);
     map_sub_ = nh.subscribe("map", 1, &NavstackNode::onMap, this);
     goal_sub_ = nh.subscribe("move_base_simple/goal", 1, &NavstackNode::onGoal, this);
     status_sub_ = nh.subscribe("global_plan/status", 10, &NavstackNode::onStatus, this, ros::TransportHints().tcpNoDelay());
@@ -97,6 +99,7 @@ class NavstackNode {
       ROS_INFO("navstack: mode %s", mode.c_str());
     }
     dwa_ = std::make_unique<ns::DwaPlanner>(params_.dwaFor(params_.mode));
+    recoveries_ = 0;
     if (costmap_) costmap_->reset();
     ticks_.clear();
   }
@@ -166,6 +169,18 @@ class NavstackNode {
     if (!pathFor(*t.plan)) return;
     t.answered = true;
     computeAndPublish(t, stamp);
+  }
+
+  void publishRecovery(const ns::Command& cmd, const ros::Time& stamp) {
+    deep_local_nav::NavstackRecovery msg;
+    msg.header.stamp = stamp;
+    msg.header.frame_id = params_.map_frame;
+    msg.behaviour = cmd.recovery_behaviour;
+    msg.reason = cmd.recovery_reason;
+    msg.count = ++recoveries_;
+    recovery_pub_.publish(msg);
+    ROS_INFO("navstack: recovery %u at %.1f s: %s%s%s", msg.count, stamp.toSec(), msg.behaviour.c_str(),
+             msg.reason.empty() ? "" : " (", msg.reason.empty() ? "" : (msg.reason + ")").c_str());
   }
 
   void publishStop(const ros::Time& stamp) { publishCommand(geometry_msgs::Twist(), stamp); }
@@ -240,6 +255,8 @@ class NavstackNode {
     twist.linear.x = cmd.v;
     twist.angular.z = cmd.w;
     publishCommand(twist, stamp);
+    if (cmd.recovery_behaviour) publishRecovery(cmd, stamp);
+    if (cmd.clear_marks) costmap_->reset();  // the next scan marks again what is still there
     if (traj_pub_.getNumSubscribers() > 0) {
       nav_msgs::Path path;
       path.header.stamp = stamp;
@@ -277,7 +294,8 @@ class NavstackNode {
   ns::Pose2 laser_offset_;
   bool have_laser_offset_ = false;
   int ticks_since_costmap_ = 0;
-  ros::Publisher cmd_pub_, stamped_pub_, traj_pub_, costmap_pub_;
+  uint32_t recoveries_ = 0;  // since the goal
+  ros::Publisher cmd_pub_, stamped_pub_, traj_pub_, costmap_pub_, recovery_pub_;
   ros::Subscriber map_sub_, goal_sub_, status_sub_, scan_sub_, odom_sub_, plan_sub_, path_sub_, tracked_sub_,
       state_sub_;
 };

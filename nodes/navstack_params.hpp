@@ -52,6 +52,9 @@ inline void addDwaParams(params::ParamTable& t, const std::string& prefix, navst
   t.add(n("progress_timeout"), &c->progress_timeout, "s without progress -> re-plan + recovery (0: never)", 0.0, inf);
   t.add(n("social_patience"), &c->social_patience, "s without progress before the social relief (0: never)", 0.0, inf);
   t.add(n("social_relief"), &c->social_relief, "social weight factor once patience runs out", 0.0, 1.0);
+  t.add(n("recovery_sequence"), &c->recovery_sequence,
+        "no-progress recovery behaviours, one a trigger: comma-separated of escape, replan, clear, backup, spin, wait");
+  t.add(n("recovery_wait"), &c->recovery_wait, "s standing still in the wait behaviour", 0.0, inf);
   t.add(n("replan"), &c->replan, "re-plan on the costmap when the local goal is cut off or no progress (false: "
         "follow the global planner's path only)");
   t.add(n("replan_on_cut_off"), &c->replan_on_cut_off,

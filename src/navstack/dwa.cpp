@@ -62,6 +62,8 @@ void DwaConfig::validate() const {
     throw ConfigError("dwa: replan_interval must be >= 0, replan_robot_radius > 0");
   if (!nonNegativeFinite(path_search_back) || !nonNegativeFinite(path_search_ahead))
     throw ConfigError("dwa: path_search_back and path_search_ahead must be >= 0");
+  if (!nonNegativeFinite(recovery_wait)) throw ConfigError("dwa: recovery_wait must be >= 0");
+  parseRecoverySequence(recovery_sequence);  // throws ConfigError naming an unknown behaviour
 }
 
 DwaConfig DwaConfig::expert() {
@@ -83,6 +85,7 @@ DwaPlanner::DwaPlanner(const DwaConfig& config)
       patience_(config_),
       progress_(config_),
       recovery_(config_),
+      sequence_(parseRecoverySequence(config_.recovery_sequence)),
       fields_(config_),
       rollouts_(config_),
       critics_(config_) {}
@@ -97,6 +100,8 @@ void DwaPlanner::reset() {
   progress_.reset();
   patience_.reset();
   recovery_.reset();
+  sequence_.progress();
+  sequence_watch_.reset();
 }
 
 void DwaPlanner::updatePath(const std::vector<planning::Point>& path) {
@@ -211,17 +216,85 @@ Command DwaPlanner::compute(const Pose2& robot, double v, double w, const std::v
   }
   const double remaining = remainingDistance(robot, local.closest);
   cmd.social_relieved = patience_.update(remaining);  // on every call, a running recovery's too
+  if (sequence_watch_.update(remaining, config_.progress_distance) == 0) sequence_.progress();
   // a running recovery goes on while its motion stays collision-free
   if (recovery_.proceed(cm, robot, cmd)) return cmd;
-  if (progress_.update(robot, remaining)) {
-    // a new global path around what the lidar has seen (if allowed), and the recovery motions
-    if (replanAllowed() && replan(robot, cm)) {
-      cmd.replanned = true;
-      local = localGoal(robot, cmd);
-    }
-    return recovery_.recover(robot, v, cmd.local_goal, cm, std::move(cmd), true);
-  }
+  if (progress_.update(robot, remaining))
+    return startRecovery(robot, v, w, goal_dist, local, cm, people, std::move(cmd));
   return drive(robot, v, w, goal_dist, local, cm, people, std::move(cmd));
+}
+
+Command DwaPlanner::startRecovery(const Pose2& robot, double v, double w, double goal_dist, LocalGoal local,
+                                  const LayeredCostmap& cm, const std::vector<Person>& people, Command cmd) {
+  for (size_t tried = 0; tried < sequence_.size(); ++tried) {
+    const RecoveryBehaviour b = sequence_.next();
+    std::string why;
+    Command out = cmd;
+    if (tryBehaviour(b, robot, v, w, goal_dist, local, cm, people, &out, &why)) {
+      out.recovery_behaviour = behaviourName(b);
+      out.recovery_reason = cmd.recovery_reason;
+      return out;
+    }
+    cmd.recovery_reason += std::string(cmd.recovery_reason.empty() ? "" : "; ") + behaviourName(b) + ": " + why;
+  }
+  cmd.recovery = true;
+  cmd.mode = Command::Mode::Stop;
+  cmd.v = cmd.w = 0.0;
+  cmd.trajectory.assign(1, robot);
+  cmd.recovery_behaviour = "none";
+  return cmd;
+}
+
+bool DwaPlanner::tryBehaviour(RecoveryBehaviour b, const Pose2& robot, double v, double w, double goal_dist,
+                              LocalGoal& local, const LayeredCostmap& cm, const std::vector<Person>& people,
+                              Command* cmd, std::string* why) {
+  switch (b) {
+    case RecoveryBehaviour::Escape:
+      // a new global path around what the lidar has seen (if allowed), and the recovery motions
+      if (replanAllowed() && replan(robot, cm)) {
+        cmd->replanned = true;
+        local = localGoal(robot, *cmd);
+      }
+      *cmd = recovery_.recover(robot, v, cmd->local_goal, cm, std::move(*cmd), true);
+      return true;
+    case RecoveryBehaviour::Replan:
+      if (!config_.replan) {
+        *why = "re-planning is off";
+        return false;
+      }
+      if (!replanAllowed()) {
+        *why = "re-planned less than replan_interval ago";
+        return false;
+      }
+      if (!replan(robot, cm)) {
+        *why = "no path round the marks";
+        return false;
+      }
+      cmd->replanned = true;
+      local = localGoal(robot, *cmd);
+      *cmd = drive(robot, v, w, goal_dist, local, cm, people, std::move(*cmd));
+      return true;
+    case RecoveryBehaviour::Clear:
+      cmd->clear_marks = true;  // one tick standing; the next scan marks what is still there
+      cmd->recovery = true;
+      cmd->mode = Command::Mode::Wait;
+      cmd->v = cmd->w = 0.0;
+      cmd->trajectory.assign(1, robot);
+      return true;
+    case RecoveryBehaviour::BackUp:
+      if (recovery_.backUpIfFree(cm, robot, *cmd)) return true;
+      *why = "no free space behind the robot";
+      return false;
+    case RecoveryBehaviour::Spin:
+      if (recovery_.spinIfFree(cm, robot, cmd->local_goal, *cmd)) return true;
+      *why = "no room to turn in place";
+      return false;
+    case RecoveryBehaviour::Wait:
+      *cmd = recovery_.wait(std::move(*cmd));
+      return true;
+  }
+  *why = "unknown behaviour";
+  return false;
 }
 
 Command DwaPlanner::drive(const Pose2& robot, double v, double w, double goal_dist, LocalGoal local,

@@ -1,5 +1,6 @@
 #include "dln/navstack/recovery.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "dln/navstack/angle.hpp"
@@ -21,6 +22,11 @@ bool Recovery::proceed(const LayeredCostmap& cm, const Pose2& robot, Command& cm
         backupFree(cm, robot, std::min(0.1, config_.backup_distance), false, &cmd.trajectory)) {
       cmd.mode = Command::Mode::BackUp;
       cmd.v = -backupSpeed();
+      return true;
+    }
+    if (running_ == Command::Mode::Wait) {
+      cmd.mode = Command::Mode::Wait;
+      cmd.trajectory.assign(1, robot);
       return true;
     }
     left_ = 0;
@@ -73,6 +79,45 @@ Command Recovery::backUp(Command cmd, bool persist) {
     running_ = Command::Mode::BackUp;
     left_ = static_cast<int>(std::ceil(config_.backup_distance / -cmd.v / config_.control_period)) - 1;
   }
+  return cmd;
+}
+
+bool Recovery::backUpIfFree(const LayeredCostmap& cm, const Pose2& robot, Command& cmd) {
+  std::vector<Pose2> poses;
+  for (const bool bare : {false, true}) {
+    if (bare && config_.footprint.padding <= 0.0) break;
+    if (!backupFree(cm, robot, config_.backup_distance, bare, &poses)) continue;
+    cmd.recovery = true;
+    cmd.w = 0.0;
+    cmd.trajectory = std::move(poses);
+    cmd = backUp(std::move(cmd), true);
+    return true;
+  }
+  return false;
+}
+
+bool Recovery::spinIfFree(const LayeredCostmap& cm, const Pose2& robot, const planning::Point& lg, Command& cmd) {
+  const double err = wrapAngle(std::atan2(lg.y - robot.y, lg.x - robot.x) - robot.yaw);
+  const double first = err >= 0.0 ? 1.0 : -1.0;
+  std::vector<Pose2> poses;
+  for (const double dir : {first, -first}) {
+    if (!rotationFree(cm, robot, dir, config_.recovery_rotate_angle, false, &poses)) continue;
+    cmd.recovery = true;
+    cmd.v = 0.0;
+    cmd.trajectory = std::move(poses);
+    cmd = rotate(std::move(cmd), dir, true);
+    return true;
+  }
+  return false;
+}
+
+Command Recovery::wait(Command cmd) {
+  cmd.recovery = true;
+  cmd.mode = Command::Mode::Wait;
+  cmd.v = 0.0;
+  cmd.w = 0.0;
+  running_ = Command::Mode::Wait;
+  left_ = std::max(0, static_cast<int>(std::ceil(config_.recovery_wait / config_.control_period)) - 1);
   return cmd;
 }
 

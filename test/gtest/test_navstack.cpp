@@ -840,6 +840,94 @@ TEST(Dwa, SocialPatienceGetsPastAPersonStandingInADoorway) {
   EXPECT_DOUBLE_EQ(a.min_person_distance, b.min_person_distance);
 }
 
+namespace {
+// The recoveries (behaviour, reason) a DwaPlanner held at one pose starts in `calls` calls:
+// the robot never moves, so the stuck watch fires every stuck_timeout once a motion ends.
+std::vector<std::pair<std::string, std::string>> recoveriesAt(const DwaConfig& config, const planning::OccupancyGrid& map,
+                                                              const Pose2& r, int calls, std::vector<Command>* all = nullptr) {
+  LayeredCostmap cm(CostmapConfig{}, map);
+  cm.update(r, laserOf(r), castScan(map, laserOf(r), {}), {});
+  DwaPlanner dwa(config);
+  const auto path = straightPath({r.x, r.y}, {r.x + 4.0, r.y});
+  std::vector<std::pair<std::string, std::string>> out;
+  for (int i = 0; i < calls; ++i) {
+    const Command cmd = dwa.compute(r, 0.0, 0.0, path, cm, {});
+    if (cmd.recovery_behaviour) out.emplace_back(cmd.recovery_behaviour, cmd.recovery_reason);
+    if (all) all->push_back(cmd);
+  }
+  return out;
+}
+}  // namespace
+
+TEST(RecoverySequence, ParsesNamesAndRejectsUnknownOnes) {
+  const auto seq = parseRecoverySequence("escape, clear,backup,spin,wait,replan");
+  ASSERT_EQ(seq.size(), 6u);
+  EXPECT_EQ(seq[1], RecoveryBehaviour::Clear);
+  EXPECT_EQ(seq[5], RecoveryBehaviour::Replan);
+  for (const char* bad : {"dance", "", "escape,,backup", "backup,"}) {
+    try {
+      parseRecoverySequence(bad);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("recovery_sequence"), std::string::npos) << e.what();
+    }
+  }
+  DwaConfig c;
+  c.recovery_sequence = "backup,dance";
+  EXPECT_THROW(c.validate(), ConfigError);
+  EXPECT_THROW(DwaPlanner{c}, ConfigError);
+  c.recovery_sequence = "wait";
+  c.recovery_wait = -1.0;
+  EXPECT_THROW(c.validate(), ConfigError);
+}
+
+TEST(RecoverySequence, RunsOneBehaviourATriggerInOrderAndStartsOver) {
+  DwaConfig c;
+  c.replan = false;
+  c.recovery_sequence = "backup,spin,wait";
+  std::vector<Command> all;
+  const auto got = recoveriesAt(c, room(10.0, 8.0), {3.0, 4.0, 0.0}, 400, &all);
+  ASSERT_GE(got.size(), 4u);
+  EXPECT_EQ(got[0].first, "backup");
+  EXPECT_EQ(got[1].first, "spin");
+  EXPECT_EQ(got[2].first, "wait");
+  EXPECT_EQ(got[3].first, "backup");  // after the last, the first again
+  for (const auto& g : got) EXPECT_EQ(g.second, "");
+  // the wait stands still for recovery_wait (3 s = 30 calls)
+  int waiting = 0;
+  for (const Command& cmd : all) waiting += cmd.mode == Command::Mode::Wait;
+  EXPECT_EQ(waiting, 30);
+  // the default is the recovery of before: one behaviour, escape, every time
+  DwaConfig d;
+  d.replan = false;
+  for (const auto& g : recoveriesAt(d, room(10.0, 8.0), {3.0, 4.0, 0.0}, 200)) EXPECT_EQ(g.first, "escape");
+}
+
+TEST(RecoverySequence, ABehaviourThatCannotStartGivesItsReasonAndTheNextRuns) {
+  DwaConfig c;
+  c.replan = false;
+  c.recovery_sequence = "backup,spin";
+  const auto map = room(10.0, 8.0);
+  const Pose2 wall_behind{0.75, 4.0, 0.0};  // the rear 0.4 m from the wall's cells
+  const auto got = recoveriesAt(c, map, wall_behind, 60);
+  ASSERT_FALSE(got.empty());
+  EXPECT_EQ(got[0].first, "spin");
+  EXPECT_EQ(got[0].second, "backup: no free space behind the robot");
+  // nothing can start: the robot stops, and the reasons name every behaviour tried
+  c.recovery_sequence = "backup";
+  std::vector<Command> all;
+  const auto none = recoveriesAt(c, map, wall_behind, 60, &all);
+  ASSERT_FALSE(none.empty());
+  EXPECT_EQ(none[0].first, "none");
+  EXPECT_EQ(none[0].second, "backup: no free space behind the robot");
+  c.replan = true;
+  c.replan_interval = 1000.0;  // the first call's check counts as a re-plan only when one ran
+  c.recovery_sequence = "replan,wait";
+  const auto off = recoveriesAt(c, room(10.0, 8.0), {3.0, 4.0, 0.0}, 60);
+  ASSERT_FALSE(off.empty());
+  EXPECT_EQ(off[0].first, "replan");  // no re-plan yet: allowed, and a path exists
+}
+
 TEST(Dwa, SocialPatienceConfigIsValidated) {
   DwaConfig c;
   c.social_relief = 1.5;

@@ -69,6 +69,9 @@
 // social_weight * social_relief (Command::social_relieved).
 // Within goal_stop_distance of the path's last point: (0, 0), goal_reached.
 //
+// Which recovery runs when the no-progress watch fires is recovery_sequence's next behaviour
+// (recovery_sequence.hpp; "escape", the default, is the choice above, after a re-plan), and the
+// command names it (recovery_behaviour, recovery_reason).
 // Re-planning (replan = true; what move_base's global planner on the layered costmap does):
 // when the local goal's wavefront cannot reach the robot within the window, or with a
 // no-progress recovery, a Dijkstra path from the robot to the goal is planned on the static
@@ -94,6 +97,7 @@
 #include "dln/navstack/dwa_config.hpp"
 #include "dln/navstack/progress_watch.hpp"
 #include "dln/navstack/recovery.hpp"
+#include "dln/navstack/recovery_sequence.hpp"
 #include "dln/navstack/rollout.hpp"
 #include "dln/navstack/types.hpp"
 #include "dln/navstack/wavefront.hpp"
@@ -131,6 +135,12 @@ class DwaPlanner {
   double remainingDistance(const Pose2& robot, size_t closest) const;  // active path's arc after closest + offset
   bool replanAllowed() const;
   bool replan(const Pose2& robot, const LayeredCostmap& costmap);
+  // The no-progress recovery: the sequence's next behaviour that can start (recovery_sequence.hpp).
+  Command startRecovery(const Pose2& robot, double v, double w, double goal_dist, LocalGoal local,
+                        const LayeredCostmap& costmap, const std::vector<Person>& people, Command cmd);
+  // One behaviour: true with *cmd set when it started, else false with *why.
+  bool tryBehaviour(RecoveryBehaviour b, const Pose2& robot, double v, double w, double goal_dist, LocalGoal& local,
+                    const LayeredCostmap& costmap, const std::vector<Person>& people, Command* cmd, std::string* why);
   // The dynamic window's rollouts, scored; a recovery when none is valid.
   Command drive(const Pose2& robot, double v, double w, double goal_dist, LocalGoal goal, const LayeredCostmap& costmap,
                 const std::vector<Person>& people, Command cmd);
@@ -149,6 +159,8 @@ class DwaPlanner {
   SocialPatience patience_;   // not reset by recoveries
   NoProgressWatch progress_;  // the no-progress recovery's
   Recovery recovery_;
+  RecoverySequence sequence_;
+  ProgressWatch sequence_watch_;  // progress restarts the sequence from its first behaviour
   WavefrontFields fields_;
   RolloutGenerator rollouts_;
   CriticSet critics_;

@@ -1,6 +1,8 @@
 // DwaPlanner's configuration and command (see dwa.hpp for what the parameters do).
 #pragma once
 
+#include <string>
+
 #include <cstddef>
 #include <vector>
 
@@ -68,6 +70,10 @@ struct DwaConfig {
   // until its episode runs out (0: never)
   double social_patience = 0.0;          // s
   double social_relief = 0.5;            // in [0, 1]
+  // the no-progress recovery: behaviours tried one a trigger (recovery_sequence.hpp), e.g.
+  // "escape,clear,backup,spin,wait"; "escape" alone is the recovery of version 0.13
+  std::string recovery_sequence = "escape";
+  double recovery_wait = 3.0;            // s standing still in the `wait` behaviour
   // local replanning (move_base's global planner on the layered costmap)
   bool replan = true;                    // re-plan around lidar-seen obstacles when blocked or stuck
   bool replan_on_cut_off = true;         // also when the local goal is cut off (false: only when stuck)
@@ -86,7 +92,7 @@ struct DwaConfig {
 };
 
 struct Command {
-  enum class Mode { Normal, GoalReached, NoPath, Brake, Rotate, BackUp, Stop };
+  enum class Mode { Normal, GoalReached, NoPath, Brake, Rotate, BackUp, Stop, Wait };
   double v = 0.0;  // m/s
   double w = 0.0;  // rad/s
   std::vector<Pose2> trajectory;  // the chosen rollout, the robot's pose first (map frame)
@@ -100,6 +106,11 @@ struct Command {
   planning::Point local_goal;     // the lookahead point
   bool replanned = false;         // this call replaced the active path (see DwaPlanner::activePath)
   bool social_relieved = false;   // the social patience ran out: social weight x social_relief
+  // a no-progress recovery started this call: its behaviour ("escape", "backup", ...; "none"
+  // when none could start) and the reasons of the behaviours that could not start before it
+  const char* recovery_behaviour = nullptr;
+  std::string recovery_reason;
+  bool clear_marks = false;       // the caller should forget the costmap's lidar marks (clear)
 };
 
 

@@ -29,6 +29,14 @@ class Recovery {
   // choices); persist: keep a rotation or back-up running in the next calls.
   Command recover(const Pose2& robot, double v, const planning::Point& local_goal, const LayeredCostmap& cm,
                   Command cmd, bool persist);
+  // The sequence's motions (recovery_sequence.hpp), kept running like recover(persist):
+  // a back-up of backup_distance (padded footprint, else bare) / a rotation of
+  // recovery_rotate_angle toward the local goal, else away; false (cmd unchanged) when no
+  // such motion is free.
+  bool backUpIfFree(const LayeredCostmap& cm, const Pose2& robot, Command& cmd);
+  bool spinIfFree(const LayeredCostmap& cm, const Pose2& robot, const planning::Point& local_goal, Command& cmd);
+  // Standing still for recovery_wait.
+  Command wait(Command cmd);
 
  private:
   // Whether the footprint stays free over `angle` of rotation toward dir (+-1) / over
