@@ -33,6 +33,9 @@ ENDED):
   PERSON_RADIUS) with any person, within TTC_HORIZON; empty when never on a collision course.
 - jerk_mean: mean |d^2 v / dt^2| of the true forward speed v, per tick.
 - intimate_pct / personal_pct: % of ticks whose closest person is < 0.45 m / in [0.45, 1.2) m.
+- recoveries: the Nav. Stack's (and expert's) no-progress recoveries that started before the
+  episode ended (navstack/recovery), as "behaviour:count" in order of first start, e.g.
+  "escape:2 clear:1"; "" when none (or for controllers without them).
 """
 import math
 
@@ -51,8 +54,8 @@ OUTCOME_CLASSES = ["reached", "collision", "timeout", "tipped", "aborted"]
 EPISODE_FIELDS = ["outcome", "reached", "tipped", "duration_s", "ticks", "distance_m", "linear_vel_mps", "linear_vel_ticks", "c_events",
                   "pc_events", "ps_events", "min_person_m", "planned_m", "path_ratio", "time_to_goal_s",
                   "missed_deadlines", "trace_sha", "collision", "outcome_class", "spl", "path_efficiency",
-                  "stalled_s", "min_ttc_s", "jerk_mean", "intimate_pct", "personal_pct"]
-TOPICS = ["/sim/state", "/sim/episode", "/odom", "/scan", "/global_plan", "/cmd_vel"]
+                  "stalled_s", "min_ttc_s", "jerk_mean", "intimate_pct", "personal_pct", "recoveries"]
+TOPICS = ["/sim/state", "/sim/episode", "/odom", "/scan", "/global_plan", "/cmd_vel", "/navstack/recovery"]
 
 
 class RisingEdges:
@@ -163,6 +166,7 @@ def score_messages(messages, dt=0.1):
     # (_episode_states), not by arrival order: ENDED carries the final state's own stamp.
     ticks, nearest, owner, people, state_ticks, before_end = [], [], [], [], [], []
     over, ended_ticks = False, 0
+    recoveries = {}   # the DWA's no-progress recovery behaviours, in order of first start
     for topic, msg in messages:
         topic = "/" + topic.lstrip("/")
         trace.add(topic, msg)
@@ -197,6 +201,9 @@ def score_messages(messages, dt=0.1):
         elif topic == "/global_plan":
             if planned is None and msg.poses:
                 planned = _path_length(msg.poses)
+        elif topic == "/navstack/recovery":
+            if not over:
+                recoveries[msg.behaviour] = recoveries.get(msg.behaviour, 0) + 1
         elif topic == "/sim/episode":
             if msg.event == msg.ENDED:
                 outcome, duration = msg.outcome, msg.duration
@@ -252,6 +259,7 @@ def score_messages(messages, dt=0.1):
         "intimate_pct": round(100.0 * np.count_nonzero(near < INTIMATE_RADIUS) / near.size, 2) if with_people else "",
         "personal_pct": round(100.0 * np.count_nonzero((near >= INTIMATE_RADIUS) & (near < PS_RADIUS)) / near.size, 2)
         if with_people else "",
+        "recoveries": " ".join(f"{name}:{n}" for name, n in recoveries.items()),
     }
 
 

@@ -8,7 +8,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import LaserScan
 
-from deep_local_nav.msg import EpisodeEvent, SimState, TrackedPerson
+from deep_local_nav.msg import EpisodeEvent, NavstackRecovery, SimState, TrackedPerson
 
 from dln.evaluation import referee
 
@@ -238,6 +238,21 @@ def test_outcome_class_keeps_collisions_apart():
     assert referee.outcome_class("timeout", "True", "True") == "tipped"
     assert referee.outcome_class("reached", "False", "True") == "collision"
     assert referee.outcome_class("reached", "False", "False") == "reached"
+
+
+def test_recoveries_counted_by_behaviour_until_the_episode_ends():
+    def recovery(behaviour):
+        r = NavstackRecovery()
+        r.behaviour = behaviour
+        return ("/navstack/recovery", r)
+    msgs = [("/sim/state", state(0.0, 0.0)), recovery("escape"), ("/sim/state", state(0.1, 0.1)), recovery("clear"),
+            recovery("escape"), ("/sim/episode", ended("timeout", 0.1)), recovery("backup")]  # after the end
+    m = referee.score_messages(msgs)
+    assert m["recoveries"] == "escape:2 clear:1"
+    assert referee.score_messages(drive([0.5] * 5))["recoveries"] == ""
+    assert "/navstack/recovery" in referee.TOPICS
+    # not part of the trace: a controller's own recoveries do not change trace_sha
+    assert m["trace_sha"] == referee.score_messages([x for x in msgs if x[0] != "/navstack/recovery"])["trace_sha"]
 
 
 def test_new_columns_are_episode_fields():
