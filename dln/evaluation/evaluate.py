@@ -2,7 +2,9 @@
 
 Runs the test scenarios of E4 (100), E5 (100), E6 (50) and E7 (50) for navstack, gc, tc and
 proposed through the whole ROS stack in lockstep, with parallel workers that each own a ROS
-master and nodes (dln/ros/episode_worker.py); one worker set per (method, map). With
+master and nodes (dln/ros/episode_worker.py), on the engine of dln/episodes (a local Dask
+cluster by default, or one across hosts: docs/cluster.md); one stack per worker and
+(method, map). With
 --scenario-dir, every scenario of a folder instead, on any map_server map it names (found
 beside the scenario, then in --map-dir, $DLN_MAP_DIR and worlds/maps: dln/worlds/map_search.py).
 Every episode's bag is scored by the referee (dln/evaluation/referee.py) into OUT/episodes.csv
@@ -33,8 +35,10 @@ import sys
 import time
 
 from dln import REPO
+from dln.episodes import engine as E
+from dln.episodes import options as O
+from dln.episodes.tasks import StackSpec, error_line, read_index
 from dln.evaluation import referee
-from dln.ros.worker_pool import WorkerProc, read_index, run_tasks
 
 SUITES = ["E4", "E5", "E6", "E7"]
 METHODS = ["navstack", "expert", "gc", "tc", "proposed"]
@@ -282,16 +286,15 @@ def episode_row(method, task, result, attempts):
 
 
 def episode_handler(method, writer, done, log):
-    """run_tasks' handle for one method: an episode that errs is retried once (logged in one
+    """The engine's handle for one method: an episode that errs is retried once (logged in one
     line naming method, scenario and error), then recorded with its error; every recorded
     row says how many attempts it took. done() is called after each row."""
     retried = set()
 
-    def handle(task, result, _worker):
+    def handle(task, result):
         if not result.get("ok") and task["name"] not in retried:
             retried.add(task["name"])
-            error = (str(result.get("error") or "no error given").splitlines() or [""])[0]
-            log(f"evaluate: retrying {method} {task['name']}: {error}")
+            log(f"evaluate: retrying {method} {task['name']}: {error_line(result)}")
             return [task]
         writer.writerow(episode_row(method, task, result, 2 if task["name"] in retried else 1))
         done()
@@ -299,24 +302,23 @@ def episode_handler(method, writer, done, log):
     return handle
 
 
-def run_group(method, map_name, map_yaml, tasks, args, out, writer, bar):
-    """Runs `tasks` (dicts) of one method on one map (map_yaml; map_name names its workers)
-    with args.workers workers, each episode's row written as it ends (episode_handler)."""
+def stack_spec(method, map_name, map_yaml, first_scenario, args, prefix=""):
+    """The stack that runs `method` on one map (map_yaml; prefix and map_name name its workers)."""
     extra = ["--controller", "navstack" if method in CLASSICAL else method, "--map", map_yaml]
     for d in args.map_dirs:
         extra += ["--map-dir", d]
     if args.models and method not in CLASSICAL:
         extra += ["--model-dir", os.path.join(os.path.abspath(args.models), method)]
-    for item in args.planner_param:
-        extra += ["--planner-param", item]
-    for item in args.navstack_param:
-        extra += ["--navstack-param", item]
+    extra += O.as_argv("--planner-param", args.planner_params) + O.as_argv("--navstack-param", args.navstack_params)
+    return StackSpec(f"{prefix}{method}_{map_name}", first_scenario, args.episode_timeout, args.episode_timeout + 30.0,
+                     tuple(extra))
 
-    def start_worker(slot, first_task):
-        return WorkerProc(f"{method}_{map_name}_{slot}", out, first_task["scenario"], args.episode_timeout, extra)
 
+def run_group(method, map_name, map_yaml, tasks, args, writer, bar, engine, prefix=""):
+    """Runs `tasks` (dicts) of one method on one map on the engine, each episode's row
+    written as it ends (episode_handler)."""
     handle = episode_handler(method, writer, lambda: bar.update(1), lambda line: bar.write(line, file=sys.stderr))
-    run_tasks(list(tasks), start_worker, args.workers, args.episode_timeout + 30.0, handle)
+    engine.run(stack_spec(method, map_name, map_yaml, tasks[0]["scenario"], args, prefix), tasks, handle)
 
 
 def summarise(rows, methods, suites, aggregate):
@@ -482,7 +484,6 @@ def parse_args(argv=None):
                    "':'-separated)")
     p.add_argument("--models", default=None, help="folder holding proposed/, gc/, tc/ policies (default: the "
                    "shipped models/), e.g. scripts/train's OUT/models")
-    p.add_argument("--workers", type=int, default=2)
     p.add_argument("--planner-param", action="append", default=[], metavar="NAME=VALUE",
                    help="a global_planner_node parameter for every method, e.g. obstacle_layer=false "
                         "(the paper's plan once on the static map); docs/planner.md")
@@ -493,12 +494,13 @@ def parse_args(argv=None):
     p.add_argument("--rerun", type=int, default=0, metavar="N",
                    help="afterwards run the first N episodes of each method again and report every one whose "
                         "trace differs (lockstep determinism; exit status 3 if any does)")
+    O.add_engine_args(p)
     return p.parse_args(argv)
 
 
 def check_args(args):
-    """The first problem with the arguments, in one line, or None; sets args.map_dirs and
-    args.method_list."""
+    """The first problem with the arguments, in one line, or None; sets args.map_dirs,
+    args.method_list, args.planner_params and args.navstack_params."""
     from dln.worlds import map_search
     for d in map_search.split_dirs(args.map_dir):
         if not os.path.isdir(d):
@@ -508,10 +510,14 @@ def check_args(args):
     for m in args.method_list:
         if m not in METHODS:
             return f"--methods: unknown method {m!r} (expected {', '.join(METHODS)})"
-    for flag, items in (("--planner-param", args.planner_param), ("--navstack-param", args.navstack_param)):
-        for item in items:
-            if "=" not in item or not item.split("=", 1)[0]:
-                return f"{flag} {item!r}: expected NAME=VALUE"
+    try:
+        args.planner_params = O.name_values("--planner-param", args.planner_param)
+        args.navstack_params = O.name_values("--navstack-param", args.navstack_param)
+    except O.OptionError as e:
+        return str(e)
+    engine_problem = O.engine_problem(args)
+    if engine_problem:
+        return engine_problem
     if args.rerun < 0:
         return f"--rerun {args.rerun}: expected N >= 0"
     if args.scenario_dir and not os.path.isdir(args.scenario_dir):
@@ -542,8 +548,9 @@ def task_groups(todo, out):
     return groups, map_names
 
 
-def run_todo(todo, args, out, index_path, rows):
-    """Runs the episodes of todo, appending their rows to episodes.csv; False when interrupted."""
+def run_todo(todo, args, out, index_path, rows, engine):
+    """Runs the episodes of todo on the engine, appending their rows to episodes.csv; False
+    when interrupted."""
     from dln.progress import bar as progress_bar
     index, writer = open_index(index_path, rows)
     bar = progress_bar(total=len(todo), unit="ep")
@@ -551,7 +558,7 @@ def run_todo(todo, args, out, index_path, rows):
         groups, map_names = task_groups(todo, out)
         for (method, map_yaml), tasks in groups.items():
             bar.set_description(f"{method} ({map_names[map_yaml]})")
-            run_group(method, map_names[map_yaml], map_yaml, tasks, args, out, writer, bar)
+            run_group(method, map_names[map_yaml], map_yaml, tasks, args, writer, bar, engine)
     except KeyboardInterrupt:
         return False
     finally:
@@ -600,7 +607,7 @@ def compare_reruns(originals, reruns):
     return out
 
 
-def check_reruns(rows, args, methods, scenarios, out):
+def check_reruns(rows, args, methods, scenarios, out, engine):
     """--rerun: runs the picked episodes again into OUT/rerun and reports; True when every
     rerun repeated its episode."""
     picked = rerun_rows(rows, methods, scenarios, args.rerun)
@@ -617,7 +624,7 @@ def check_reruns(rows, args, methods, scenarios, out):
         groups, map_names = task_groups(todo, rerun_dir)
         for (method, map_yaml), tasks in groups.items():
             bar.set_description(f"rerun {method} ({map_names[map_yaml]})")
-            run_group(method, map_names[map_yaml], map_yaml, tasks, args, rerun_dir, results, bar)
+            run_group(method, map_names[map_yaml], map_yaml, tasks, args, results, bar, engine, prefix="rerun_")
     finally:
         bar.close()
     report = compare_reruns(picked, results.rows)
@@ -654,9 +661,20 @@ def main(argv=None):
     index_path = os.path.join(out, "episodes.csv")
     rows, todo = resume(index_path, methods, scenarios, log=err)
     print(f"evaluate: {len(scenarios)} scenarios x {len(methods)} methods, {len(scenarios) * len(methods) - len(todo)} "
-          f"already done, {len(todo)} to run with {args.workers} workers -> {out}", flush=True)
+          f"already done, {len(todo)} to run on {O.engine_text(args)} -> {out}", flush=True)
+    try:
+        with E.open_engine(args, out, err) as engine:
+            return run_and_report(args, methods, scenarios, out, todo, rows, engine)
+    except E.EngineError as e:
+        err(f"evaluate: error: {e}")
+        return 1
+
+
+def run_and_report(args, methods, scenarios, out, todo, rows, engine):
+    """Runs todo, then writes and prints the tables (and --rerun's check); the exit status."""
+    index_path = os.path.join(out, "episodes.csv")
     t0 = time.time()
-    if not run_todo(todo, args, out, index_path, rows):
+    if not run_todo(todo, args, out, index_path, rows, engine):
         err("evaluate: interrupted; finished episodes are kept (rerun to resume)")
         return 130
     wall = time.time() - t0
@@ -670,7 +688,7 @@ def main(argv=None):
     print(f"evaluate: ours beside the paper's Table II: {out}/comparison.md", flush=True)
     print(f"evaluate: social-navigation metrics (SPL, stalled time, TTC, jerk, proxemics): {out}/table_extended.md",
           flush=True)
-    if args.rerun and not check_reruns(rows, args, methods, scenarios, out):
+    if args.rerun and not check_reruns(rows, args, methods, scenarios, out, engine):
         return 3
     return 0
 

@@ -8,14 +8,18 @@ reason when it gave up on the goal (the episode is then ended at once, its bag w
 scored as not reached), else "". Logs go to stderr. The first line out is
 {"ready": true, "pids": [...]} (the PIDs of the nodes, so the parent can reap them even
 if this process is killed), with "warning": a line when the stack could have no network
-namespace of its own (roslaunchless.own_network) and listens beyond loopback.
+namespace of its own (roslaunchless.own_network) and listens beyond loopback. A worker whose
+parent dies (a killed Dask worker or pool) ends itself and its nodes (watch_parent).
 """
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import time
 
+from dln.episodes.options import name_values
 from dln.ros.roslaunchless import REPO, Stack, StackError, exposure_warning, own_network
 from dln.worlds import map_search
 
@@ -25,6 +29,31 @@ RECORDER = "/recorder"   # episode_recorder_node: its ~topics are every topic an
 
 def log(*args):
     print("worker:", *args, file=sys.stderr, flush=True)
+
+
+def watch_parent(on_orphan, interval=1.0):
+    """Calls on_orphan() from a daemon thread once this process's parent is gone (the process
+    is then re-parented, and its parent PID changes): a stack whose Dask worker or pool was
+    killed must not live on. Start it after own_network (which needs a single thread)."""
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(interval)
+        on_orphan()
+    thread = threading.Thread(target=watch, name="orphan-watchdog", daemon=True)
+    thread.start()
+    return thread
+
+
+def end_orphan(grace=15.0):
+    """watch_parent's action: SIGTERM to this process, whose Stack reaps every node it started
+    and exits (roslaunchless.Stack._on_signal); a main thread that does not get there within
+    `grace` seconds is cut short."""
+    log("the parent process is gone: ending the stack")
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(grace)
+    os._exit(1)
 
 
 class EpisodeRunner:
@@ -281,13 +310,14 @@ def main():
     parser.add_argument("--policy-form", default="auto", choices=("auto", "stock", "accelerated"))
     parser.add_argument("--planner-param", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
-    navstack_params = dict(item.split("=", 1) for item in args.navstack_param)
-    planner_params = dict(item.split("=", 1) for item in args.planner_param)
-    dagger_params = dict(item.split("=", 1) for item in args.dagger_param)
     out = sys.stdout
     sys.stdout = sys.stderr  # keep the protocol channel clean of stray prints
     try:
+        navstack_params = name_values("--navstack-param", args.navstack_param)
+        planner_params = name_values("--planner-param", args.planner_param)
+        dagger_params = name_values("--dagger-param", args.dagger_param)
         why = own_network()   # first: before any socket or thread of this process
+        watch_parent(end_orphan)
         worker = Worker(args.log_dir, args.first_scenario, args.map, args.lockstep_timeout, args.controller,
                         args.model_dir, navstack_params=navstack_params, policy_form=args.policy_form,
                         planner_params=planner_params, map_dirs=args.map_dir, dagger_policy=args.dagger_policy,

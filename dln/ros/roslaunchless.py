@@ -18,20 +18,10 @@ import sys
 import time
 
 from dln import REPO
+from dln.checkout import python_env
 
 BUILD = os.environ.get("DLN_BUILD_DIR", os.path.join(REPO, "build"))
 BIN = os.path.join(BUILD, "bin")
-
-
-def python_env(env=None, tree=REPO):
-    """A copy of `env` (default: this process's environment) with the checkout `tree` first on
-    PYTHONPATH, so that a Python process started with it imports that checkout's dln: the
-    rospy nodes of nodes/ and `python3 -P -m dln...` children (-P: the working directory does
-    not go first on sys.path)."""
-    env = dict(os.environ if env is None else env)
-    rest = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and os.path.abspath(p) != tree]
-    env["PYTHONPATH"] = os.pathsep.join([tree] + rest)
-    return env
 
 
 def free_port():

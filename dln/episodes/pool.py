@@ -1,5 +1,6 @@
-"""Episode workers (dln/ros/episode_worker.py processes) and the loop that feeds them,
-shared by scripts/collect and scripts/evaluate.
+"""Episode worker processes (`python3 -m dln.ros.episode_worker`) and the loop that feeds
+them on this machine: the engine `--engine pool` (dln/episodes/engine.py), and the process
+that a Dask worker's plugin holds (dln/episodes/dask_engine.py).
 
 A WorkerProc is one worker process: its own ROS master and nodes, tasks in as JSON lines on
 stdin, results out on stdout. run_tasks hands tasks to idle workers, reads their results,
@@ -8,7 +9,6 @@ and kills every worker (and the nodes each started) when it returns, also on an 
 or Ctrl-C. A restarted worker's node logs (OUT/logs/workerID/NODE.log) do not overwrite the
 failed stack's: those move into OUT/logs/workerID/attemptN/ first (keep_attempt_logs).
 """
-import csv
 import json
 import os
 import select
@@ -17,7 +17,10 @@ import subprocess
 import sys
 import time
 
-from dln.ros.roslaunchless import python_env
+from dln.checkout import python_env
+
+WORKER_MODULE = "dln.ros.episode_worker"   # a program started here, not imported: the layer stays below it
+READY_TIMEOUT = 90.0   # wall seconds a worker may take to start its stack
 
 
 def keep_attempt_logs(log_dir):
@@ -41,15 +44,9 @@ def keep_attempt_logs(log_dir):
     return folder
 
 
-def read_index(path):
-    """The rows of a run's episode index (CSV written as episodes finish), [] before the first."""
-    if not os.path.exists(path):
-        return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
 class WorkerProc:
+    """One episode worker process and its stack; its log is OUT/logs/workerWID.log."""
+
     def __init__(self, wid, out_dir, first_scenario, episode_timeout, extra_args=()):
         self.wid = wid
         self.extra_args = list(extra_args)
@@ -57,15 +54,14 @@ class WorkerProc:
         self.node_log_dir = os.path.join(out_dir, "logs", f"worker{wid}")   # its nodes' logs
         os.makedirs(os.path.dirname(self.log_path), exist_ok=True)
         self.log = open(self.log_path, "a")
-        argv = [sys.executable, "-P", "-m", "dln.ros.episode_worker", "--log-dir",
-                self.node_log_dir, "--first-scenario", first_scenario,
-                "--episode-timeout", str(episode_timeout), *self.extra_args]
+        argv = [sys.executable, "-P", "-m", WORKER_MODULE, "--log-dir", self.node_log_dir,
+                "--first-scenario", first_scenario, "--episode-timeout", str(episode_timeout), *self.extra_args]
         self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log,
                                      text=True, bufsize=1, start_new_session=True, env=python_env())
         self.pids = []
         self.task = None
         self.started = 0.0
-        ready = self._readline(90.0)
+        ready = self._readline(READY_TIMEOUT)
         if not ready or not ready.get("ready"):
             self.kill()
             raise RuntimeError(f"worker {wid} did not start: {(ready or {}).get('error', 'no answer')} "
@@ -97,6 +93,18 @@ class WorkerProc:
         if hung or self.proc.poll() is not None:
             return {"ok": False, "error": "worker hung" if hung else "worker exited", "fatal": True}
         return None
+
+    def wait_result(self, hang_after, poll=1.0):
+        """Blocks until the running task's result (result())."""
+        while True:
+            readable, _, _ = select.select([self.proc.stdout], [], [], poll)
+            result = self.result(readable, hang_after)
+            if result is not None:
+                self.task = None
+                return result
+
+    def alive(self):
+        return self.proc.poll() is None
 
     def kill(self):
         """Ends the worker and every node it started (also when it is hung)."""
@@ -131,9 +139,10 @@ def run_tasks(pending, start_worker, workers, hang_after, handle, should_stop=la
     """Runs the tasks of `pending` (a list, front first) on up to `workers` workers.
 
     start_worker(slot, first_task) -> WorkerProc (slot 0..workers-1; a restarted worker gets
-    its predecessor's slot). handle(task, result, worker) is called for every result and returns the tasks
-    to run next (put at the front of the queue: retries), or None. A fatal result restarts
-    that worker. Returns when the queue is empty and every worker idle, or should_stop()."""
+    its predecessor's slot). handle(task, result) is called for every result (which names
+    its "worker" and that worker's "log") and returns the tasks to run next (put at the front
+    of the queue: retries), or None. A fatal result restarts that worker. Returns when the
+    queue is empty and every worker idle, or should_stop()."""
     procs = []
     try:
         for slot in range(min(workers, len(pending))):
@@ -152,7 +161,7 @@ def run_tasks(pending, start_worker, workers, hang_after, handle, should_stop=la
                 if result is None:
                     continue
                 task, w.task = w.task, None
-                pending[:0] = handle(task, result, w) or []
+                pending[:0] = handle(task, dict(result, worker=w.wid, log=w.log_path)) or []
                 if result.get("fatal"):
                     w.kill()
                     w.keep_logs()   # before its successor's nodes open theirs
