@@ -31,6 +31,7 @@ import sys
 import time
 
 from dln import REPO
+from dln.episodes import options as O
 
 LEARNERS = ("proposed", "gc", "tc")
 PHASES = ("collect", "dataset", "train", "validate")
@@ -120,7 +121,7 @@ class Loop:
         demos = os.path.join(self.it_dir(i), "demos")
         tool = os.path.join(REPO, "scripts", "collect")
         if i == 0:
-            self.run_tool([tool, "--out", demos, "--workers", str(self.args.workers)], "iteration 0: collect")
+            self.run_tool([tool, "--out", demos, *O.engine_argv(self.args)], "iteration 0: collect")
             return
         from dln.worlds import generator
         learners = self.args.learners.split(",")
@@ -133,7 +134,7 @@ class Loop:
                 self.run_tool([tool, "--method", "dagger", "--policy", learner, "--models", self.models(i - 1),
                                "--beta", f"{self.beta(i):.4f}", "--dagger-param", f"seed={i}", "--suites", suite,
                                "--offset", str(offset), "--limit", str(max(1, share // len(suites))),
-                               "--workers", str(self.args.workers), "--out", demos],
+                               *O.engine_argv(self.args), "--out", demos],
                               f"iteration {i}: collect ({learner} drives, {suite})")
 
     def collect_suites(self, i):
@@ -193,8 +194,8 @@ class Loop:
             if not os.path.exists(os.path.join(scen, f)):
                 shutil.copy(os.path.join(cache, f), os.path.join(scen, f))
         self.run_tool([os.path.join(REPO, "scripts", "evaluate"), "--split", "val", "--suites", self.args.val_suites,
-                       "--methods", ",".join(LEARNERS), "--models", self.models(i), "--workers",
-                       str(self.args.workers), "--out", os.path.join(self.it_dir(i), "val")],
+                       "--methods", ",".join(LEARNERS), "--models", self.models(i), *O.engine_argv(self.args),
+                       "--out", os.path.join(self.it_dir(i), "val")],
                       f"iteration {i}: validate")
 
     # -- the table ----------------------------------------------------------------------
@@ -358,7 +359,7 @@ def parse_args(argv=None):
                    help="training suites the learners drive in iterations >= 1, each learner's share split "
                         "evenly (E1-E4, R4); may change between iterations, each keeps the suites it started with")
     p.add_argument("--val-suites", default=VAL_SUITES)
-    p.add_argument("--workers", type=int, default=2)
+    O.add_engine_args(p)   # passed on to the collect and validate phases
     p.add_argument("--ship", nargs="?", const=os.path.join(REPO, "models"), default=None, metavar="DIR",
                    help="copy the policies of the iteration validation chose into DIR (default models/) and stop")
     args = p.parse_args(argv)
@@ -368,6 +369,8 @@ def parse_args(argv=None):
         p.error("--iterations must be >= 0 and --per-iteration >= 1")
     if not (0.0 <= args.beta <= 1.0) or not (0.0 <= args.beta_decay <= 1.0):
         p.error("--beta and --beta-decay must be in [0, 1]")
+    if O.engine_problem(args):
+        p.error(O.engine_problem(args))
     from dln.worlds import generator
     for suite in args.collect_suites.split(","):
         try:

@@ -4,7 +4,8 @@ Runs every training scenario of E1-E4 (42 + 17 + 23 + 1,364 = 1,446) through the
 ROS stack in lockstep: sim_node, map server, global planner and navstack_node (the
 privileged expert or the Nav. Stack baseline), one bag per episode, with parallel
 workers that each own a ROS master on a free 127.0.0.1 port and keep their nodes alive
-across episodes.
+across episodes, on the engine of dln/episodes (a local Dask cluster by default, or one
+across hosts: docs/cluster.md).
 
 Who drives which scenario (the paper: 600 tele-operated runs in E1-E4 and 846 runs of
 the Nav. Stack with social costs in E4; our expert stands in for the tele-operator):
@@ -28,8 +29,10 @@ import signal
 import sys
 import time
 
-from dln.ros.roslaunchless import REPO
-from dln.ros.worker_pool import WorkerProc, read_index, run_tasks
+from dln import REPO
+from dln.episodes import engine as E
+from dln.episodes import options as O
+from dln.episodes.tasks import StackSpec, error_line, read_index
 
 SUITES = ["E1", "E2", "E3", "E4"]
 EXPERT_IN_E4 = 518  # 82 (E1-E3) + 518 = 600 expert episodes
@@ -39,6 +42,8 @@ FIELDS = ["name", "suite", "seed", "method", "attempt", "outcome", "duration_s",
 
 
 def make_tasks(out_dir, suites, limit, force_method=None, offset=0):
+    """The tasks of the suites' training scenarios (generated into OUT/scenarios on first use),
+    each with its driver: force_method, else the paper's split (EXPERT_IN_E4)."""
     from dln.worlds import generator
     scen_dir = os.path.join(out_dir, "scenarios")
     os.makedirs(scen_dir, exist_ok=True)
@@ -82,6 +87,7 @@ def summary_lines(rows):
 
 
 def done_names(rows):
+    """The scenarios that need no more attempt: reached, or ended by the expert or a learner."""
     done = set()
     for r in rows:
         if r["outcome"] == "reached" or (r["method"] != "baseline" and r["outcome"] in ("tipped", "timeout", "aborted")):
@@ -89,10 +95,9 @@ def done_names(rows):
     return done
 
 
-def main():
+def parse_args(argv=None):
     p = argparse.ArgumentParser(prog="scripts/collect", description=__doc__.splitlines()[0])
     p.add_argument("--out", default=os.path.join(REPO, "data", "demos"), help="output folder (default data/demos)")
-    p.add_argument("--workers", type=int, default=2)
     p.add_argument("--suites", default=",".join(SUITES))
     p.add_argument("--limit", type=int, default=0, help="only the first N scenarios of each suite")
     p.add_argument("--offset", type=int, default=0, help="skip the first N scenarios of each suite")
@@ -108,38 +113,56 @@ def main():
     p.add_argument("--episode-timeout", type=float, default=120.0, help="wall seconds before a worker counts as hung")
     p.add_argument("--navstack-param", action="append", default=[], metavar="NAME=VALUE",
                    help="a private parameter of navstack_node, e.g. expert/social_weight=9 (repeatable)")
-    args = p.parse_args()
-    for flag, items in (("--navstack-param", args.navstack_param), ("--dagger-param", args.dagger_param)):
-        for item in items:
-            name, sep, value = item.partition("=")
-            if not sep or not name.strip() or not value.strip():
-                p.error(f"{flag} {item!r}: expected NAME=VALUE")
-    if args.method != "dagger" and (args.models or args.beta is not None or args.dagger_param):
-        p.error("--models, --beta and --dagger-param go with --method dagger")
-    worker_args = [a for item in args.navstack_param for a in ("--navstack-param", item)]
-    method_name = args.method
-    if args.method == "dagger":
-        model_dir = os.path.join(os.path.abspath(args.models or os.path.join(REPO, "models")), args.policy)
-        if not os.path.exists(os.path.join(model_dir, "card.json")):
-            p.error(f"--models: {model_dir}: no card.json (a policy folder of scripts/train's export)")
-        method_name = f"dagger-{args.policy}"
-        dagger_params = list(args.dagger_param) + ([f"beta={args.beta}"] if args.beta is not None else [])
-        worker_args += ["--controller", "dagger", "--dagger-policy", args.policy, "--model-dir", model_dir,
-                        *[a for item in dagger_params for a in ("--dagger-param", item)]]
-    from tqdm import tqdm
-    from dln.progress import bar as progress_bar
+    O.add_engine_args(p)
+    return p.parse_args(argv)
 
-    out = os.path.abspath(args.out)
-    bag_dir = os.path.join(out, "bags")
-    os.makedirs(bag_dir, exist_ok=True)
-    index_path = os.path.join(out, "index.csv")
-    rows = read_index(index_path)
-    tasks = make_tasks(out, [s.strip() for s in args.suites.split(",") if s.strip()], args.limit,
-                       None if args.method == "split" else method_name, args.offset)
-    done = done_names(rows)
+
+def check_args(args):
+    """The first problem with the arguments, in one line, or None; sets args.navstack_params,
+    args.dagger_params (with --beta), args.model_dir and args.method_name (the index's method:
+    dagger-POLICY for --method dagger)."""
+    try:
+        args.navstack_params = O.name_values("--navstack-param", args.navstack_param)
+        args.dagger_params = O.name_values("--dagger-param", args.dagger_param)
+    except O.OptionError as e:
+        return str(e)
+    problem = O.engine_problem(args)
+    if problem:
+        return problem
+    if args.method != "dagger" and (args.models or args.beta is not None or args.dagger_param):
+        return "--models, --beta and --dagger-param go with --method dagger"
+    args.method_name, args.model_dir = args.method, None
+    if args.method == "dagger":
+        args.model_dir = os.path.join(os.path.abspath(args.models or os.path.join(REPO, "models")), args.policy)
+        if not os.path.exists(os.path.join(args.model_dir, "card.json")):
+            return f"--models: {args.model_dir}: no card.json (a policy folder of scripts/train's export)"
+        args.method_name = f"dagger-{args.policy}"
+        if args.beta is not None:
+            args.dagger_params["beta"] = str(args.beta)
+    return None
+
+
+def worker_args(args):
+    """The episode worker's options for the controller and its parameters."""
+    argv = O.as_argv("--navstack-param", args.navstack_params)
+    if args.method == "dagger":
+        argv += ["--controller", "dagger", "--dagger-policy", args.policy, "--model-dir", args.model_dir,
+                 *O.as_argv("--dagger-param", args.dagger_params)]
+    return argv
+
+
+def last_attempts(rows):
+    """{scenario name: the number of its last recorded attempt}."""
     attempts = {}
     for r in rows:
         attempts[r["name"]] = max(attempts.get(r["name"], 0), int(r["attempt"] or 0))
+    return attempts
+
+
+def plan_queue(tasks, rows):
+    """The tasks still to run: a scenario that is done (done_names) is skipped, and one whose
+    baseline attempt already ended without reaching goes to the expert."""
+    done = done_names(rows)
     queue = []
     for t in tasks:
         if t["name"] in done:
@@ -148,84 +171,91 @@ def main():
         if any(r["method"] == "baseline" and r["outcome"] not in ("", "error") for r in prior):
             t = dict(t, method="expert")  # the baseline already failed here
         queue.append(t)
-    print(f"collect: {len(tasks)} scenarios, {len(tasks) - len(queue)} already done, {len(queue)} to run "
-          f"with {args.workers} workers -> {out}", flush=True)
-    if rows and list(rows[0].keys()) != FIELDS:  # an index of an older version: same rows, new columns
-        with open(index_path + ".partial", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=FIELDS, extrasaction="ignore")
-            w.writeheader()
-            w.writerows(rows)
-        os.replace(index_path + ".partial", index_path)
-    new_file = not os.path.exists(index_path)
-    index = open(index_path, "a", newline="")
-    writer = csv.DictWriter(index, fieldnames=FIELDS, extrasaction="ignore")
-    if new_file:
-        writer.writeheader()
-    wall0 = time.time()
-    stats = {"reached": 0, "failed": 0, "errors": 0, "bytes": 0}
-    retried_after_error = set()
-    stop = {"now": False}
+    return queue
 
-    def on_signal(signum, _frame):
-        stop["now"] = True
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+def upgrade_index(path, rows):
+    """An index of an older version (other columns) is rewritten with today's: same rows,
+    new columns empty; atomically (a temporary file renamed over it)."""
+    if not rows or list(rows[0].keys()) == FIELDS:
+        return
+    with open(path + ".partial", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(path + ".partial", path)
 
-    def with_bag(task):
-        return dict(task, bag=os.path.join(bag_dir, f"{task['name']}_{task['method']}.bag"))
 
-    def record(task, result):
-        attempt = attempts.get(task["name"], 0) + 1
-        attempts[task["name"]] = attempt
+class Collection:
+    """One run's bookkeeping: each result becomes a row of index.csv (its attempt numbered
+    after the scenario's last), the counts, and what runs next. An error is retried once; a
+    baseline episode that does not reach its goal is run again by the expert."""
+
+    def __init__(self, index, attempts, bag_dir, bar, log):
+        self.writer = csv.DictWriter(index, fieldnames=FIELDS, extrasaction="ignore")
+        self.index, self.attempts, self.bag_dir, self.bar, self.log = index, attempts, bag_dir, bar, log
+        self.stats = {"reached": 0, "failed": 0, "errors": 0, "bytes": 0}
+        self.retried_after_error = set()
+
+    def with_bag(self, task):
+        return dict(task, bag=os.path.join(self.bag_dir, f"{task['name']}_{task['method']}.bag"))
+
+    def record(self, task, result):
+        """Appends the attempt's row (flushed) and returns it."""
+        attempt = self.attempts.get(task["name"], 0) + 1
+        self.attempts[task["name"]] = attempt
         row = {"name": task["name"], "suite": task["suite"], "seed": task["seed"], "method": task["method"],
                "attempt": attempt, **{k: v for k, v in result.items() if k in FIELDS and k not in ("name", "method")}}
         if not result.get("ok"):
             row["outcome"] = "error"
-        writer.writerow(row)
-        index.flush()
+        self.writer.writerow(row)
+        self.index.flush()
         return row
 
-    def handle(task, result, worker):
-        retry = None
-        if result.get("ok"):
-            row = record(task, result)
-            stats["bytes"] += int(result.get("bag_bytes", 0))
-            if row["outcome"] == "reached":
-                stats["reached"] += 1
-                bar.update(1)
-            elif task["method"] == "baseline":
-                stats["failed"] += 1
-                retry = [with_bag(dict(task, method="expert"))]  # the expert tries the scenario again
-            else:
-                stats["failed"] += 1
-                bar.update(1)
-        else:
-            tqdm.write(f"collect: {task['name']}: {result.get('error')} (worker {worker.wid}; log {worker.log_path})",
-                       file=sys.stderr)
-            stats["errors"] += 1
-            if task["name"] not in retried_after_error:
-                retried_after_error.add(task["name"])
-                retry = [task]  # retried once
-            else:
-                record(task, result)
-                bar.update(1)
-        bar.set_postfix(reached=stats["reached"], failed=stats["failed"], errors=stats["errors"])
+    def handle(self, task, result):
+        """The engine's handle: records the result; the tasks to run next, or None."""
+        retry = self._finished(task, result) if result.get("ok") else self._errored(task, result)
+        self.bar.set_postfix(reached=self.stats["reached"], failed=self.stats["failed"], errors=self.stats["errors"])
         return retry
 
-    try:
-        if not queue:
-            return 0
-        bar = progress_bar(total=len(queue), unit="ep")
-        # The worker gives up on an episode after episode_timeout itself; silence past that
-        # plus a grace period means it is hung.
-        run_tasks([with_bag(t) for t in queue],
-                  lambda slot, first: WorkerProc(slot, out, first["scenario"], args.episode_timeout, worker_args),
-                  args.workers, args.episode_timeout + min(30.0, args.episode_timeout), handle,
-                  should_stop=lambda: stop["now"])
-        bar.close()
-    finally:
-        index.close()
+    def _finished(self, task, result):
+        row = self.record(task, result)
+        self.stats["bytes"] += int(result.get("bag_bytes", 0))
+        if row["outcome"] == "reached":
+            self.stats["reached"] += 1
+        else:
+            self.stats["failed"] += 1
+            if task["method"] == "baseline":
+                return [self.with_bag(dict(task, method="expert"))]  # the expert tries the scenario again
+        self.bar.update(1)
+        return None
+
+    def _errored(self, task, result):
+        self.log(f"collect: {task['name']}: {error_line(result)} (worker {result.get('worker')}; "
+                 f"log {result.get('log')})")
+        self.stats["errors"] += 1
+        if task["name"] not in self.retried_after_error:
+            self.retried_after_error.add(task["name"])
+            return [task]  # retried once
+        self.record(task, result)
+        self.bar.update(1)
+        return None
+
+
+def stop_flag():
+    """A dict whose "now" turns True on SIGINT or SIGTERM: the run stops between results and
+    keeps every finished episode."""
+    stop = {"now": False}
+
+    def on_signal(_signum, _frame):
+        stop["now"] = True
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return stop
+
+
+def report(index_path, tasks, bag_dir, wall):
+    """The run's closing lines: successful episodes per method, then summary_lines."""
     rows = read_index(index_path)
     reached = [r for r in rows if r["outcome"] == "reached"]
     size = sum(int(r["bag_bytes"] or 0) for r in rows if r["bag_bytes"])
@@ -234,9 +264,57 @@ def main():
         by_method[r["method"]] = by_method.get(r["method"], 0) + 1
     print(f"collect: {len(reached)} successful episodes of {len(tasks)} scenarios "
           f"({', '.join(f'{m} {n}' for m, n in sorted(by_method.items())) or 'none'}); "
-          f"this run: {time.time() - wall0:.0f} s wall; bags {size / 1e9:.2f} GB in {bag_dir}")
+          f"this run: {wall:.0f} s wall; bags {size / 1e9:.2f} GB in {bag_dir}")
     for line in summary_lines(rows):
         print("collect: " + line)
+
+
+def run_queue(args, out, queue, index_path, attempts, stop):
+    """Runs the queue on the engine, each attempt a row of index.csv as it ends."""
+    from dln.progress import bar as progress_bar
+    new_file = not os.path.exists(index_path)
+    with open(index_path, "a", newline="") as index:
+        bar = progress_bar(total=len(queue), unit="ep")
+        collection = Collection(index, attempts, os.path.join(out, "bags"), bar,
+                                lambda line: bar.write(line, file=sys.stderr))
+        if new_file:
+            collection.writer.writeheader()
+        # The worker gives up on an episode after episode_timeout itself; silence past that
+        # plus a grace period means it is hung.
+        spec = StackSpec("", queue[0]["scenario"], args.episode_timeout,
+                         args.episode_timeout + min(30.0, args.episode_timeout), tuple(worker_args(args)))
+        try:
+            with E.open_engine(args, out, collection.log) as engine:
+                engine.run(spec, [collection.with_bag(t) for t in queue], collection.handle, lambda: stop["now"])
+        finally:
+            bar.close()
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    problem = check_args(args)
+    if problem:
+        print(f"collect: error: {problem}", file=sys.stderr, flush=True)
+        return 2
+    out = os.path.abspath(args.out)
+    os.makedirs(os.path.join(out, "bags"), exist_ok=True)
+    index_path = os.path.join(out, "index.csv")
+    rows = read_index(index_path)
+    tasks = make_tasks(out, [s.strip() for s in args.suites.split(",") if s.strip()], args.limit,
+                       None if args.method == "split" else args.method_name, args.offset)
+    queue = plan_queue(tasks, rows)
+    print(f"collect: {len(tasks)} scenarios, {len(tasks) - len(queue)} already done, {len(queue)} to run "
+          f"on {O.engine_text(args)} -> {out}", flush=True)
+    upgrade_index(index_path, rows)
+    stop = stop_flag()
+    wall0 = time.time()
+    if queue:
+        try:
+            run_queue(args, out, queue, index_path, last_attempts(rows), stop)
+        except E.EngineError as e:
+            print(f"collect: error: {e}", file=sys.stderr, flush=True)
+            return 1
+    report(index_path, tasks, os.path.join(out, "bags"), time.time() - wall0)
     return 130 if stop["now"] else 0
 
 

@@ -19,6 +19,7 @@ import os
 import sys
 import time
 
+from dln.episodes.options import OptionError, name_values
 from dln.ros.roslaunchless import BIN, REPO, StackError, own_network
 
 METHODS = ("proposed", "gc", "tc", "navstack", "expert")
@@ -62,10 +63,10 @@ def parse_args(argv=None):
                    "(bag replays, tests) instead of using ROS_MASTER_URI")
     r.add_argument("--duration", type=float, default=0.0, help="stop after this many wall seconds (0: Ctrl-C)")
     args = p.parse_args(argv)
-    for item in args.planner_param:
-        if "=" not in item or not item.split("=", 1)[0]:
-            p.error(f"--planner-param {item!r}: expected NAME=VALUE")
-    args.planner_params = dict(item.split("=", 1) for item in args.planner_param)
+    try:
+        args.planner_params = name_values("--planner-param", args.planner_param)
+    except OptionError as e:
+        p.exit(2, f"navigate: error: {e}\n")
     return args
 
 

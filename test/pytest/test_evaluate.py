@@ -217,16 +217,16 @@ def test_a_retry_is_logged_and_recorded():
     writer, log, done = Rows(), [], []
     handle = evaluate.episode_handler("gc", writer, lambda: done.append(1), log.append)
     task = {"name": "E5_test_00001", "suite": "E5", "scenario": "s.yaml", "bag": "b.bag"}
-    assert handle(task, {"ok": False, "error": "worker died (exit 1)\ntraceback ..."}, None) == [task]
+    assert handle(task, {"ok": False, "error": "worker died (exit 1)\ntraceback ..."}) == [task]
     assert log == ["evaluate: retrying gc E5_test_00001: worker died (exit 1)"] and writer.rows == []
-    assert handle(task, {"ok": True, "wall_s": 3.0, "outcome": "reached"}, None) is None
+    assert handle(task, {"ok": True, "wall_s": 3.0, "outcome": "reached"}) is None
     assert writer.rows[0]["attempts"] == 2 and writer.rows[0]["outcome"] == "reached" and done == [1]
     other = dict(task, name="E5_test_00002")
-    assert handle(other, {"ok": True, "outcome": "timeout"}, None) is None
+    assert handle(other, {"ok": True, "outcome": "timeout"}) is None
     assert writer.rows[1]["attempts"] == 1 and len(log) == 1
     third = dict(task, name="E5_test_00003")
-    handle(third, {"ok": False, "error": "hung"}, None)
-    handle(third, {"ok": False, "error": "hung"}, None)   # the retry errs too: recorded with its error
+    handle(third, {"ok": False, "error": "hung"})
+    handle(third, {"ok": False, "error": "hung"})   # the retry errs too: recorded with its error
     assert writer.rows[2]["error"] == "hung" and writer.rows[2]["attempts"] == 2 and len(log) == 2
 
 

@@ -217,7 +217,7 @@ def test_navigate_stack_is_isolated_warns_of_a_damaged_stock_policy_and_is_reape
 def test_an_evaluate_workers_stack_is_isolated_and_reaped(tmp_path):
     """A worker of scripts/evaluate and scripts/collect (episode_worker): itself and the nodes
     whose PIDs it reports share one loopback-only namespace; kill() reaps them all."""
-    from dln.ros.worker_pool import WorkerProc
+    from dln.episodes.pool import WorkerProc
     if refused_here():
         pytest.skip(f"the kernel refuses here: {refused_here()}")
     worker = WorkerProc(0, str(tmp_path), DEFAULT, 60.0, ["--controller", "navstack"])

@@ -1,10 +1,10 @@
 """The worker pool without ROS: a worker restarted after a failure keeps the failed stack's
-node logs beside the new stack's (dln/ros/worker_pool.py: keep_attempt_logs, run_tasks)."""
+node logs beside the new stack's (dln/episodes/pool.py: keep_attempt_logs, run_tasks)."""
 import os
 import subprocess
 import sys
 
-from dln.ros import worker_pool as W
+from dln.episodes import pool as W
 
 # A stand-in for dln.ros.episode_worker: writes a node log (as its nodes would), answers
 # every task, and exits on the task "crash" once (the marker file says it happened).
@@ -65,13 +65,13 @@ def test_a_restarted_worker_keeps_the_failed_attempts_node_logs(tmp_path):
     out, marker = str(tmp_path / "out"), str(tmp_path / "crashed")
     results = []
 
-    def handle(task, result, _worker):
-        results.append((task["name"], result.get("ok")))
+    def handle(task, result):
+        results.append((task["name"], result.get("ok"), result["worker"]))
         return [task] if not result.get("ok") else None
 
     W.run_tasks([{"name": "a"}, {"name": "crash"}, {"name": "b"}],
                 lambda slot, first: FakeWorker(slot, out, marker), 1, 30.0, handle)
-    assert results == [("a", True), ("crash", False), ("crash", True), ("b", True)]
+    assert results == [("a", True, 0), ("crash", False, 0), ("crash", True, 0), ("b", True, 0)]
     logs = os.path.join(out, "logs", "worker0")
     assert sorted(os.listdir(logs)) == ["attempt1", "sim.log"]
     with open(os.path.join(logs, "attempt1", "sim.log")) as f:
