@@ -31,10 +31,11 @@ def _git(tree, *argv):
 
 
 def commit(tree=REPO):
-    """The commit of `tree`: git's HEAD, with "+" and a digest of the uncommitted changes to
-    tracked files when there are any (two trees at one HEAD but edited differently differ);
-    else the first line of its COMMIT file; else "unknown"."""
-    head = _git(tree, "rev-parse", "HEAD")
+    """The commit of `tree`: where it is a git checkout (has .git), git's HEAD, with "+" and a
+    digest of the uncommitted changes to tracked files when there are any (two trees at one
+    HEAD but edited differently differ); else the first line of its COMMIT file; else
+    "unknown"."""
+    head = _git(tree, "rev-parse", "HEAD") if os.path.exists(os.path.join(tree, ".git")) else None
     if head:
         diff = _git(tree, "diff", "HEAD", "--no-ext-diff", "--binary") or ""
         return head.strip() + ("+" + hashlib.sha256(diff.encode()).hexdigest()[:12] if diff else "")
