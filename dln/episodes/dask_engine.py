@@ -221,7 +221,8 @@ class DaskEngine:
         self.no_workers_since = None
         self.ended = threading.Event()   # set by Dask (another thread) when a task of this run ends
 
-    def _connect(self):
+    def connect(self):
+        """Connects, checks every worker's versions and registers the run's plugin (once)."""
         if self.client is not None:
             return
         self.client, self.cluster = connect(self.args)
@@ -253,7 +254,7 @@ class DaskEngine:
 
     def run(self, spec, tasks, handle, should_stop=lambda: False):
         """Runs `tasks` on stacks of `spec`; handle(task, result) -> retries (run first) or None."""
-        self._connect()
+        self.connect()
         pending, inflight = list(tasks), {}   # key -> (future, task)
         deadlines = Deadlines(2 * (spec.hang_after + START_BUDGET))   # 2: a killed worker's task reruns after another
         try:

@@ -3,6 +3,7 @@
     with open_engine(args, out, log) as engine:
         engine.run(spec, tasks, handle, should_stop)
 
+connect() makes sure the engine can run (a Dask engine connects; run() does it too), and
 run() runs every task (a dict: name, scenario, method, bag, ...) on warm stacks of `spec`
 (tasks.StackSpec) and calls handle(task, result) for each result as it comes; handle returns
 the tasks to run next (retries, run before the rest) or None. A fatal result (the worker
@@ -15,6 +16,7 @@ an exception or Ctrl-C. EngineError: a run that cannot go on, in one line.
 - pool: PoolEngine, args.workers episode worker processes of this machine (pool.run_tasks).
 """
 import contextlib
+import sys
 
 from dln.episodes import pool
 from dln.episodes.tasks import EngineError
@@ -26,6 +28,9 @@ class PoolEngine:
 
     def __init__(self, args, out, log):
         self.workers, self.out = args.workers, out
+
+    def connect(self):
+        pass   # its workers start with each run
 
     def run(self, spec, tasks, handle, should_stop=lambda: False):
         def start(slot, first):
@@ -40,7 +45,11 @@ class PoolEngine:
         pass   # run_tasks reaps its workers as it returns
 
 
-def make_engine(args, out, log=print):
+def stderr_line(line):
+    print(line, file=sys.stderr, flush=True)
+
+
+def make_engine(args, out, log=stderr_line):
     """The engine of the options (not connected yet: a Dask engine connects on its first run)."""
     if args.engine == "pool":
         return PoolEngine(args, out, log)
@@ -49,7 +58,7 @@ def make_engine(args, out, log=print):
 
 
 @contextlib.contextmanager
-def open_engine(args, out, log=print):
+def open_engine(args, out, log=stderr_line):
     """make_engine for a `with` block; closes it on the way out."""
     engine = make_engine(args, out, log)
     try:

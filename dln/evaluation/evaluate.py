@@ -553,6 +553,12 @@ def run_todo(todo, args, out, index_path, rows, engine):
     when interrupted."""
     from dln.progress import bar as progress_bar
     index, writer = open_index(index_path, rows)
+    try:
+        if todo:
+            engine.connect()   # its problems before the progress bar
+    except KeyboardInterrupt:
+        index.close()
+        return False
     bar = progress_bar(total=len(todo), unit="ep")
     try:
         groups, map_names = task_groups(todo, out)

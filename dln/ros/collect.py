@@ -273,7 +273,8 @@ def run_queue(args, out, queue, index_path, attempts, stop):
     """Runs the queue on the engine, each attempt a row of index.csv as it ends."""
     from dln.progress import bar as progress_bar
     new_file = not os.path.exists(index_path)
-    with open(index_path, "a", newline="") as index:
+    with open(index_path, "a", newline="") as index, E.open_engine(args, out) as engine:
+        engine.connect()   # its problems before the progress bar
         bar = progress_bar(total=len(queue), unit="ep")
         collection = Collection(index, attempts, os.path.join(out, "bags"), bar,
                                 lambda line: bar.write(line, file=sys.stderr))
@@ -284,8 +285,7 @@ def run_queue(args, out, queue, index_path, attempts, stop):
         spec = StackSpec("", queue[0]["scenario"], args.episode_timeout,
                          args.episode_timeout + min(30.0, args.episode_timeout), tuple(worker_args(args)))
         try:
-            with E.open_engine(args, out, collection.log) as engine:
-                engine.run(spec, [collection.with_bag(t) for t in queue], collection.handle, lambda: stop["now"])
+            engine.run(spec, [collection.with_bag(t) for t in queue], collection.handle, lambda: stop["now"])
         finally:
             bar.close()
 
