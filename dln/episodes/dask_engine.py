@@ -220,6 +220,7 @@ class DaskEngine:
         self.plugin = PLUGIN_PREFIX + uuid.uuid4().hex[:12]
         self.no_workers_since = None
         self.ended = threading.Event()   # set by Dask (another thread) when a task of this run ends
+        self.bags = set()   # the shared bag paths of this run's tasks
 
     def connect(self):
         """Connects, checks every worker's versions and registers the run's plugin (once)."""
@@ -275,6 +276,7 @@ class DaskEngine:
             future = self.client.submit(run_episode, self.plugin, self._portable_spec(spec), self._ship(task),
                                         key=key, pure=False)
             future.add_done_callback(lambda _f: self.ended.set())
+            self.bags.add(task["bag"])
             inflight[key] = (future, task)
             deadlines.start(key, time.time())
 
@@ -365,3 +367,15 @@ class DaskEngine:
         if self.cluster is not None:
             self.cluster.close()
         self.client = self.cluster = None
+        self._remove_parts()
+
+    def _remove_parts(self):
+        """Removes what stacks killed mid-recording left of this run's bags (BAG.TOKEN.part and
+        its .tmp: StackPlugin._localise) in the shared OUT."""
+        import glob
+        for bag in self.bags:
+            for leftover in glob.glob(glob.escape(bag) + ".*.part") + glob.glob(glob.escape(bag) + ".*.part.tmp"):
+                try:
+                    os.remove(leftover)
+                except OSError:
+                    pass

@@ -104,17 +104,20 @@ def reap(tag, procs=()):
             pass
 
 
-def group_alive(pgid):
-    """True while a process of the group (not a zombie) is left."""
+def group_members(pgid):
+    """'PID STATE COMMAND' of every process of the group that is not a zombie."""
+    found = []
     for p in filter(str.isdigit, os.listdir("/proc")):
         try:
             with open(f"/proc/{p}/stat") as f:
                 fields = f.read().rsplit(")", 1)[1].split()
+            with open(f"/proc/{p}/cmdline", "rb") as f:
+                command = f.read().replace(b"\0", b" ").decode(errors="replace")[:100]
         except OSError:
             continue
         if int(fields[2]) == pgid and fields[0] != "Z":
-            return True
-    return False
+            found.append(f"{p} {fields[0]} {command}")
+    return found
 
 
 class Cluster:
@@ -165,7 +168,10 @@ class Cluster:
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 pass
-        left = [p.pid for p in self.procs if group_alive(p.pid)]
+        deadline = time.time() + 15   # a nanny's multiprocessing resource tracker ends just after it
+        while any(group_members(p.pid) for p in self.procs) and time.time() < deadline:
+            time.sleep(0.2)
+        left = [m for p in self.procs for m in group_members(p.pid)]
         reap(self.tag, self.procs)
         return left
 
@@ -259,6 +265,7 @@ def test_two_hosts_one_killed_midway(scenarios, local_run, tmp_path):
         rs = rows(out)
         assert_once_each(rs)
         assert metrics(rs) == metrics(rows(local_run[0]))
+        assert sorted(os.listdir(out / "bags")) == sorted(f"{n}_navstack.bag" for n in SCENARIOS)
     finally:
         left = cluster.stop()
         if run is not None and run.poll() is None:

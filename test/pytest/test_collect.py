@@ -85,8 +85,10 @@ def test_hung_worker_is_killed_after_the_timeout(tmp_path):
 
 
 def test_navstack_params_reach_the_node(tmp_path):
-    # expert/max_linear_speed 0.3 instead of 0.6: the recorded odometry never goes faster
-    result = run_collect(tmp_path, extra=("--limit", "1", "--navstack-param", "expert/max_linear_speed=0.3"))
+    # expert/max_linear_speed 0.3 instead of 0.6: the recorded odometry never goes faster;
+    # on today's pool of worker processes (the other tests run on the default, Dask)
+    result = run_collect(tmp_path, extra=("--limit", "1", "--navstack-param", "expert/max_linear_speed=0.3",
+                                          "--engine", "pool"))
     assert result.returncode == 0, result.stderr[-2000:]
     (row,) = rows(tmp_path)
     import rosbag
@@ -99,5 +101,5 @@ def test_navstack_params_reach_the_node(tmp_path):
 def test_malformed_navstack_param_is_refused(tmp_path):
     result = run_collect(tmp_path, extra=("--navstack-param", "expert/max_linear_speed"))
     assert result.returncode == 2
-    assert "expected NAME=VALUE" in result.stderr
+    assert result.stderr.strip() == "collect: error: --navstack-param 'expert/max_linear_speed': expected NAME=VALUE"
     assert not os.path.exists(os.path.join(tmp_path, "index.csv"))

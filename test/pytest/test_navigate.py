@@ -13,19 +13,31 @@ NAVIGATE = ["/usr/bin/python3", "-P", "-m", "dln.ros.navigate"]
 NODES = ("rosmaster", "sim_node", "map_server_node", "global_planner_node", "navstack_node", "deep_nav_node")
 
 
-def ros_processes():
+def ros_processes(tag):
+    """The ROS processes that a run tagged `tag` started (they inherit DLN_RUN_TAG; other
+    runs on this machine do not count)."""
+    found = set()
     out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout.splitlines()[1:]
-    return {int(line.split(None, 1)[0]) for line in out if any(n in line for n in NODES)}
+    for line in out:
+        pid = int(line.split(None, 1)[0])
+        if not any(n in line for n in NODES):
+            continue
+        try:
+            with open(f"/proc/{pid}/environ", "rb") as f:
+                if f"DLN_RUN_TAG={tag}".encode() in f.read().split(b"\0"):
+                    found.add(pid)
+        except OSError:
+            pass
+    return found
 
 
 def run(args, tmp_path):
-    before = ros_processes()
     t0 = time.time()
-    r = subprocess.run([*NAVIGATE, "--out", str(tmp_path / "out"), *args],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run([*NAVIGATE, "--out", str(tmp_path / "out"), *args], capture_output=True, text=True,
+                       timeout=60, env=dict(os.environ, DLN_RUN_TAG=str(tmp_path)))
     took = time.time() - t0
     time.sleep(0.2)
-    assert ros_processes() - before == set(), "navigate left ROS processes behind"
+    assert ros_processes(str(tmp_path)) == set(), "navigate left ROS processes behind"
     return r, took
 
 
