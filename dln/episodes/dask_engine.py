@@ -11,8 +11,9 @@ of its own to the task's path in the shared OUT, or read back as bytes (--bags r
 Client side. DaskEngine connects (a LocalCluster of --workers processes with one thread each
 and no dashboard, or the scheduler of --scheduler / --scheduler-file), compares every
 worker's versions with its own (dln.episodes.versions: one line, EngineError, on a
-mismatch), registers the plugin and keeps as many tasks in flight as there are workers
-(retries go first). A task whose worker is killed is run again on another by Dask (after
+mismatch), registers the plugin and keeps PER_WORKER tasks in flight per worker (so that a
+worker starts its next episode without waiting for the client; earlier tasks and retries
+have the higher priority). A task whose worker is killed is run again on another by Dask (after
 distributed.scheduler.allowed-failures deaths it fails with KilledWorker: retried once like
 any error); the client's watchdog (Deadlines) gives up on a task that never answers, and the
 worker that holds it is restarted. Only the client writes the tools' index files.
@@ -31,6 +32,7 @@ PLUGIN_PREFIX = "dln-stack-"
 CONNECT_TIMEOUT = 5.0     # s: an unreachable scheduler stops the run in one line within this
 WORKERS_TIMEOUT = 60.0    # s: a cluster without a worker for this long stops the run
 START_BUDGET = pool.READY_TIMEOUT + 60.0   # s: a stack's start and the task's trip, for the watchdog
+PER_WORKER = 2   # tasks in flight per worker: the next episode waits on the worker, not a round trip away
 
 
 # ----------------------------------------------------------------------------- worker side
@@ -221,6 +223,7 @@ class DaskEngine:
         self.no_workers_since = None
         self.ended = threading.Event()   # set by Dask (another thread) when a task of this run ends
         self.bags = set()   # the shared bag paths of this run's tasks
+        self.submitted = 0
 
     def connect(self):
         """Connects, checks every worker's versions and registers the run's plugin (once)."""
@@ -257,24 +260,30 @@ class DaskEngine:
         """Runs `tasks` on stacks of `spec`; handle(task, result) -> retries (run first) or None."""
         self.connect()
         pending, inflight = list(tasks), {}   # key -> (future, task)
-        deadlines = Deadlines(2 * (spec.hang_after + START_BUDGET))   # 2: a killed worker's task reruns after another
+        # a task may wait behind the episode its worker runs, and be rerun after another's death
+        deadlines = Deadlines((PER_WORKER + 1) * (spec.hang_after + START_BUDGET))
+        retries = []
         try:
-            while (pending or inflight) and not should_stop():
+            while (pending or retries or inflight) and not should_stop():
+                self._fill(spec, retries, inflight, deadlines, first=True)
                 self._fill(spec, pending, inflight, deadlines)
                 for key, result in self._answers(inflight, deadlines):
                     task = inflight.pop(key)[1]
                     deadlines.done(key)
-                    pending[:0] = handle(task, result) or []
+                    retries += handle(task, result) or []
         finally:
             if inflight:
                 self._abandon(inflight)
 
-    def _fill(self, spec, pending, inflight, deadlines):
-        while pending and len(inflight) < max(1, self.workers()):
+    def _fill(self, spec, pending, inflight, deadlines, first=False):
+        """Submits tasks of `pending` (front first) while fewer than PER_WORKER a worker are in
+        flight; first: before every task submitted so far that has not started (retries)."""
+        while pending and len(inflight) < PER_WORKER * max(1, self.workers()):
             task = pending.pop(0)
+            self.submitted += 1
             key = f"episode-{task.get('name', 'task')}-{uuid.uuid4().hex[:8]}"
             future = self.client.submit(run_episode, self.plugin, self._portable_spec(spec), self._ship(task),
-                                        key=key, pure=False)
+                                        key=key, pure=False, priority=self.submitted if first else -self.submitted)
             future.add_done_callback(lambda _f: self.ended.set())
             self.bags.add(task["bag"])
             inflight[key] = (future, task)
