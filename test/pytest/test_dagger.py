@@ -197,6 +197,20 @@ def test_dagger_episode_labels_every_tick(tmp_path):
     assert any(abs(m.learner_v - m.expert_v) > 1e-3 or abs(m.learner_w - m.expert_w) > 1e-3 for m in labels)
 
 
+def test_the_phases_run_on_the_engine_given(tmp_path, monkeypatch):
+    """The engine options (docs/cluster.md) go to every collect and validate phase."""
+    engine = ["--workers", "3", "--engine", "dask", "--bags", "return", "--scheduler-file", str(tmp_path / "s.json")]
+    loop = L.Loop(L.parse_args(["--out", str(tmp_path), "--val-suites", "E1", "--per-iteration", "3", *engine]))
+    calls = []
+    monkeypatch.setattr(L.Loop, "run_tool", lambda self, argv, what: calls.append(argv))
+    loop.collect(0)
+    loop.collect(1)
+    loop.validate(1)
+    assert len(calls) == 5 and all(" ".join(engine) in " ".join(argv) for argv in calls)
+    with pytest.raises(SystemExit):
+        L.parse_args(["--engine", "pool", "--bags", "return"])
+
+
 def test_phase_commands_use_validation_scenarios_and_fresh_training_ranges(tmp_path, monkeypatch):
     loop = L.Loop(L.parse_args(["--out", str(tmp_path), "--val-suites", "E1", "--per-iteration", "30"]))
     calls = []
