@@ -272,22 +272,22 @@ def report(index_path, tasks, bag_dir, wall):
 def run_queue(args, out, queue, index_path, attempts, stop):
     """Runs the queue on the engine, each attempt a row of index.csv as it ends."""
     from dln.progress import bar as progress_bar
-    new_file = not os.path.exists(index_path)
-    with open(index_path, "a", newline="") as index, E.open_engine(args, out) as engine:
-        engine.connect()   # its problems before the progress bar
-        bar = progress_bar(total=len(queue), unit="ep")
-        collection = Collection(index, attempts, os.path.join(out, "bags"), bar,
-                                lambda line: bar.write(line, file=sys.stderr))
-        if new_file:
-            collection.writer.writeheader()
-        # The worker gives up on an episode after episode_timeout itself; silence past that
-        # plus a grace period means it is hung.
-        spec = StackSpec("", queue[0]["scenario"], args.episode_timeout,
-                         args.episode_timeout + min(30.0, args.episode_timeout), tuple(worker_args(args)))
-        try:
-            engine.run(spec, [collection.with_bag(t) for t in queue], collection.handle, lambda: stop["now"])
-        finally:
-            bar.close()
+    # The worker gives up on an episode after episode_timeout itself; silence past that
+    # plus a grace period means it is hung.
+    spec = StackSpec("", queue[0]["scenario"], args.episode_timeout,
+                     args.episode_timeout + min(30.0, args.episode_timeout), tuple(worker_args(args)))
+    with E.open_engine(args, out) as engine:
+        engine.connect()   # its problems before the index and the progress bar
+        with open(index_path, "a", newline="") as index:
+            bar = progress_bar(total=len(queue), unit="ep")
+            collection = Collection(index, attempts, os.path.join(out, "bags"), bar,
+                                    lambda line: bar.write(line, file=sys.stderr))
+            if index.tell() == 0:   # a new index (or one left empty)
+                collection.writer.writeheader()
+            try:
+                engine.run(spec, [collection.with_bag(t) for t in queue], collection.handle, lambda: stop["now"])
+            finally:
+                bar.close()
 
 
 def main(argv=None):

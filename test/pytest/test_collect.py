@@ -103,3 +103,15 @@ def test_malformed_navstack_param_is_refused(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip() == "collect: error: --navstack-param 'expert/max_linear_speed': expected NAME=VALUE"
     assert not os.path.exists(os.path.join(tmp_path, "index.csv"))
+
+
+def test_an_unreachable_scheduler_is_one_line_and_writes_no_index(tmp_path):
+    import socket
+    with socket.socket() as s:   # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    result = run_collect(tmp_path, extra=("--scheduler", f"tcp://127.0.0.1:{port}"))
+    assert result.returncode == 1
+    assert result.stderr.strip() == (f"collect: error: no Dask scheduler answers at tcp://127.0.0.1:{port} within 5 s "
+                                     "(OSError); docs/cluster.md starts one")
+    assert not os.path.exists(os.path.join(tmp_path, "index.csv"))
