@@ -160,6 +160,19 @@ def stop_stack(plugin_name, dask_worker=None):
         plugin.stop()
 
 
+def scheduler_argv(scheduler_file):
+    """`dask scheduler` as docs/cluster.md starts it, on 127.0.0.1 (tests, scripts/bench engine)."""
+    return ["dask", "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--dashboard-address",
+            "127.0.0.1:0", "--scheduler-file", scheduler_file]
+
+
+def worker_argv(scheduler_file, name, local_directory):
+    """One `dask worker` process of one thread, as docs/cluster.md starts them, on 127.0.0.1."""
+    return ["dask", "worker", "--scheduler-file", scheduler_file, "--nworkers", "1", "--nthreads", "1", "--name", name,
+            "--local-directory", local_directory, "--host", "127.0.0.1", "--no-dashboard", "--dashboard-address",
+            "127.0.0.1:0", "--memory-limit", "0"]
+
+
 # ----------------------------------------------------------------------------- client side
 
 class Deadlines:
@@ -201,8 +214,10 @@ def connect(args):
     from distributed import Client, LocalCluster
     address = scheduler_address(args.scheduler_file) if args.scheduler_file else args.scheduler
     if address is None:
+        # no dashboard; the HTTP servers every scheduler and worker keeps (health, metrics) on 127.0.0.1
         cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR, memory_limit=0)
+                               dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                               worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR, memory_limit=0)
         return Client(cluster, set_as_default=False), cluster
     with warnings.catch_warnings():   # Dask's own version warning: versions.first_mismatch says it in one line
         warnings.simplefilter("ignore")

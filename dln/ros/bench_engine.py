@@ -24,6 +24,7 @@ import time
 
 from dln import REPO
 from dln.episodes import engine as E
+from dln.episodes.dask_engine import scheduler_argv, worker_argv
 from dln.episodes.tasks import StackSpec
 
 SCENARIOS = ["E1_train_00000", "E3_train_00000", "E5_test_00001", "contract"]
@@ -56,12 +57,9 @@ def external_cluster(folder, workers):
         log = open(os.path.join(folder, f"{name}.log"), "w")
         procs.append(subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
     try:
-        start("scheduler", ["dask", "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                            "--scheduler-file", sched_file])
+        start("scheduler", scheduler_argv(sched_file))
         for k in range(workers):
-            start(f"worker{k}", ["dask", "worker", "--scheduler-file", sched_file, "--nworkers", "1", "--nthreads",
-                                 "1", "--name", f"w{k}", "--local-directory", os.path.join(folder, f"w{k}"),
-                                 "--host", "127.0.0.1", "--no-dashboard", "--memory-limit", "0"])
+            start(f"worker{k}", worker_argv(sched_file, f"w{k}", os.path.join(folder, f"w{k}")))
         wait_for_workers(sched_file, workers, procs)
         yield sched_file
     finally:

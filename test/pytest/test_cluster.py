@@ -16,6 +16,7 @@ import time
 import pytest
 
 from dln import checkout
+from dln.episodes import dask_engine as D
 from dln.evaluation import referee
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -136,8 +137,7 @@ class Cluster:
         return proc
 
     def scheduler(self):
-        self.start("scheduler", ["dask", "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                                 "--scheduler-file", self.file])
+        self.start("scheduler", D.scheduler_argv(self.file))
         deadline = time.time() + 60
         while not os.path.exists(self.file):
             assert time.time() < deadline and self.procs[0].poll() is None, (self.tmp / "scheduler.log").read_text()
@@ -150,9 +150,7 @@ class Cluster:
     def worker(self, name, env=None):
         folder = self.tmp / f"local_{name}"
         folder.mkdir()
-        return self.start(name, ["dask", "worker", "--scheduler-file", self.file, "--nworkers", "1", "--nthreads", "1",
-                                 "--name", name, "--local-directory", str(folder), "--host", "127.0.0.1",
-                                 "--no-dashboard", "--memory-limit", "0"], env)
+        return self.start(name, D.worker_argv(self.file, name, str(folder)), env)
 
     def wait_for(self, n):
         from distributed import Client

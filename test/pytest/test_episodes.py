@@ -290,3 +290,18 @@ def test_an_old_collect_index_gets_todays_columns(tmp_path):
     C.upgrade_index(str(path), T.read_index(str(path)))
     rows = T.read_index(str(path))
     assert list(rows[0]) == C.FIELDS and rows[0]["outcome"] == "reached" and rows[0]["bag"] == ""
+
+
+@pytest.mark.filterwarnings("ignore:make_current is deprecated:DeprecationWarning")
+def test_a_local_cluster_listens_on_loopback_only():
+    """The default engine's scheduler, nannies and workers (no dashboard) bind 127.0.0.1."""
+    from dln.ros import roslaunchless as R
+    client, cluster = D.connect(engine_args("--workers", "1"))
+    try:
+        pids = [os.getpid()] + list(client.run(os.getpid).values())
+        ports = {pid: R.listening(pid) for pid in pids}
+    finally:
+        client.close()
+        cluster.close()
+    assert len(pids) == 2 and all(ports.values()), ports
+    assert all(addr.is_loopback for found in ports.values() for addr, _ in found), ports
