@@ -85,7 +85,8 @@ def test_no_module_imports_itself_back():
 def test_no_subpackage_imports_itself_back():
     packages = {}
     for m, deps in graph().items():
-        packages.setdefault(package(m), set()).update(package(d) for d in deps if d != "dln" and package(d) != package(m))
+        others = {package(d) for d in deps if d != "dln"} - {package(m)}
+        packages.setdefault(package(m), set()).update(others)
     assert cycles(packages) == []
     # the cycle this layer removed: evaluate imported the worker pool, the worker the referee
     assert "dln.ros" not in packages["dln.evaluation"]
