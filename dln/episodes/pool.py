@@ -131,7 +131,7 @@ class WorkerProc:
         folder = keep_attempt_logs(self.node_log_dir)
         if folder:
             with open(self.log_path, "a") as f:
-                f.write(f"worker_pool: the failed stack's node logs are in {folder}\n")
+                f.write(f"pool: the failed stack's node logs are in {folder}\n")
         return folder
 
 
