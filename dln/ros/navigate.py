@@ -21,6 +21,7 @@ import os
 import sys
 import time
 
+from dln.episodes.options import OptionError, name_values
 from dln.ros import external_controller as X
 from dln.ros.roslaunchless import BIN, REPO, StackError, own_network
 
@@ -69,10 +70,10 @@ def parse_args(argv=None):
     problem = X.arguments_problem(args, [args.method])
     if problem:
         p.error(problem)
-    for item in args.planner_param:
-        if "=" not in item or not item.split("=", 1)[0]:
-            p.error(f"--planner-param {item!r}: expected NAME=VALUE")
-    args.planner_params = dict(item.split("=", 1) for item in args.planner_param)
+    try:
+        args.planner_params = name_values("--planner-param", args.planner_param)
+    except OptionError as e:
+        p.exit(2, f"navigate: error: {e}\n")
     return args
 
 

@@ -85,8 +85,10 @@ def test_hung_worker_is_killed_after_the_timeout(tmp_path):
 
 
 def test_navstack_params_reach_the_node(tmp_path):
-    # expert/max_linear_speed 0.3 instead of 0.6: the recorded odometry never goes faster
-    result = run_collect(tmp_path, extra=("--limit", "1", "--navstack-param", "expert/max_linear_speed=0.3"))
+    # expert/max_linear_speed 0.3 instead of 0.6: the recorded odometry never goes faster;
+    # on today's pool of worker processes (the other tests run on the default, Dask)
+    result = run_collect(tmp_path, extra=("--limit", "1", "--navstack-param", "expert/max_linear_speed=0.3",
+                                          "--engine", "pool"))
     assert result.returncode == 0, result.stderr[-2000:]
     (row,) = rows(tmp_path)
     import rosbag
@@ -99,5 +101,17 @@ def test_navstack_params_reach_the_node(tmp_path):
 def test_malformed_navstack_param_is_refused(tmp_path):
     result = run_collect(tmp_path, extra=("--navstack-param", "expert/max_linear_speed"))
     assert result.returncode == 2
-    assert "expected NAME=VALUE" in result.stderr
+    assert result.stderr.strip() == "collect: error: --navstack-param 'expert/max_linear_speed': expected NAME=VALUE"
+    assert not os.path.exists(os.path.join(tmp_path, "index.csv"))
+
+
+def test_an_unreachable_scheduler_is_one_line_and_writes_no_index(tmp_path):
+    import socket
+    with socket.socket() as s:   # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    result = run_collect(tmp_path, extra=("--scheduler", f"tcp://127.0.0.1:{port}"))
+    assert result.returncode == 1
+    assert result.stderr.strip() == (f"collect: error: no Dask scheduler answers at tcp://127.0.0.1:{port} within 5 s "
+                                     "(OSError); docs/cluster.md starts one")
     assert not os.path.exists(os.path.join(tmp_path, "index.csv"))
