@@ -17,7 +17,7 @@ from dln.worlds.crowds.constants import MODES, STEP_DIGITS, WINDOWS
 from dln.worlds.crowds.recording import RecordingError, read_recording
 from dln.worlds.generator.constants import SPLITS
 from dln.worlds.generator.errors import ScenarioError
-from dln.worlds.generator.suite_file import _suites_file, _suites_where, scenario_name
+from dln.worlds.generator.suites_yaml import _suites_file, _suites_where, scenario_name
 
 
 def crowd_suites():
@@ -121,8 +121,8 @@ def window(name, seed):
 @functools.lru_cache(maxsize=256)
 def _draw(name, seed):
     """((t0, t1), start [x, y, yaw], goal [x, y], people) of (suite, seed)."""
-    from dln.worlds.crowds import placement
-    from dln.worlds.generator.scenarios import stable_rng
+    import dln.worlds.crowds.placement as placement
+    from dln.worlds.generator.rng import stable_rng
     info = crowd_info(name)
     seed = int(seed)
     split = seed_split(name, seed)

@@ -1,8 +1,5 @@
 """Whole scenarios: the one of (suite, seed), and every scenario of a suite's split."""
-import hashlib
-
-import numpy as np
-
+from dln.worlds.generator.rng import stable_rng  # noqa: F401 (the package exports it)
 from dln.worlds.generator.constants import ATTEMPTS, DETOUR_EXTRA, DETOUR_FACTOR, MAX_ROUTE_LENGTH, TIME_LIMIT
 from dln.worlds.generator.geometry import polyline_length
 from dln.worlds.generator.gridmap import load_map
@@ -11,12 +8,6 @@ from dln.worlds.generator.recovery import _recovery_start
 from dln.worlds.generator.routes import shortest_route
 from dln.worlds.generator.suite_file import _suites_file, scenario_name, suite_info, suite_seeds
 from dln.worlds.generator.walkers import _place_walking_people
-
-
-def stable_rng(suite, seed):
-    """The random stream of (suite, seed): numpy's default_rng seeded from sha256("<suite>:<seed>")."""
-    digest = hashlib.sha256(("%s:%d" % (suite, int(seed))).encode("utf-8")).digest()
-    return np.random.default_rng(int.from_bytes(digest[:16], "little"))
 
 
 def generate(suite, seed, name=None):
