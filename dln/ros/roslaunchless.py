@@ -11,6 +11,7 @@ exposed_ports() names what a stack without one listens on beyond loopback.
 import atexit
 import ipaddress
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -19,6 +20,8 @@ import time
 
 from dln import REPO
 from dln.checkout import python_env
+
+ANSI_COLOUR = re.compile(r"\x1b\[[0-9;]*m")   # rosconsole colours its lines on a terminal and in logs
 
 BUILD = os.environ.get("DLN_BUILD_DIR", os.path.join(REPO, "build"))
 BIN = os.path.join(BUILD, "bin")
@@ -267,9 +270,12 @@ class Stack:
                 raise StackError(f"{name} exited with status {proc.returncode}: {self.last_line(name)}")
 
     def last_line(self, name):
+        """The last line a node logged, without rosconsole's colour codes (it goes into one-line
+        errors and episodes.csv)."""
         try:
-            with open(os.path.join(self.log_dir, f"{name}.log")) as f:
-                lines = [l.strip() for l in f if l.strip()]
+            with open(os.path.join(self.log_dir, f"{name}.log"), errors="replace") as f:
+                lines = [ANSI_COLOUR.sub("", l).strip() for l in f]
+            lines = [l for l in lines if l]
             return lines[-1] if lines else "(no output)"
         except OSError:
             return "(no log)"

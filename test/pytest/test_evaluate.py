@@ -59,6 +59,21 @@ def test_evaluate_bad_arguments(tmp_path):
         f"evaluate: error: --models: {tmp_path / 'nomodels' / 'proposed'}: no such model folder"
 
 
+def test_an_unknown_recovery_behaviour_is_one_line_naming_it(tmp_path):
+    # the Nav. Stack refuses to start; the episode's error (and the retry line) is the node's
+    # one line, without rosconsole's colour codes, and no row claims an outcome
+    scen = tmp_path / "scenarios"
+    scen.mkdir()
+    shutil.copy(SCENARIO, scen)
+    out = tmp_path / "out"
+    r = run("--scenario-dir", str(scen), "--methods", "navstack", "--workers", "1", "--out", str(out),
+            "--navstack-param", "baseline/recovery_sequence=escape,dance")
+    (row,) = list(csv.DictReader(open(out / "episodes.csv")))
+    assert "unknown recovery behaviour 'dance' in recovery_sequence" in row["error"], row["error"]
+    assert "\x1b" not in row["error"] and "\x1b" not in r.stderr
+    assert row["outcome"] == ""
+
+
 # ----------------------------------------------------------------------------- resuming
 
 def scenario(name, suite="E5"):
