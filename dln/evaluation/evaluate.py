@@ -31,6 +31,7 @@ and the exit status is 3 when any differs.
 """
 import argparse
 import csv
+import functools
 import io
 import os
 import sys
@@ -65,9 +66,25 @@ def scenario_map(path, scn, map_dirs):
     file, the field map and the places searched when it is nowhere."""
     from dln.worlds import map_search
     try:
-        return map_search.resolve_map(scn.get("map", "foyer"), path, map_dirs)
+        map_yaml = map_search.resolve_map(scn.get("map", "foyer"), path, map_dirs)
     except map_search.MapNotFound as e:
         raise InputError(str(e)) from None
+    problem = map_problem(map_yaml)
+    if problem:
+        raise InputError(f"{path}: map: {problem}")
+    return map_yaml
+
+
+@functools.lru_cache(maxsize=None)
+def map_problem(map_yaml):
+    """Why no episode can run on a map (unreadable, no free cell), in one line, or None;
+    once per map (the simulator would wait for it forever)."""
+    from dln.worlds.generator import ScenarioError, load_map
+    try:
+        load_map(map_yaml)
+    except ScenarioError as e:
+        return str(e)
+    return None
 
 
 def read_scenario(path):

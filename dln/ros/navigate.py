@@ -77,6 +77,21 @@ def parse_args(argv=None):
     return args
 
 
+def _map_problem(scn, scenario, map_dirs):
+    """One line when the scenario's map is found but no episode can run on it (no free cell:
+    the simulator would wait for it forever), else None; a map that is not found is named
+    later, by scenario_check."""
+    if not isinstance(scn, dict):
+        return None
+    from dln.worlds import map_search
+    from dln.worlds.generator import ScenarioError, load_map
+    try:
+        load_map(map_search.resolve_map(scn.get("map", "foyer"), scenario, map_dirs))
+    except (map_search.MapNotFound, ScenarioError) as e:
+        return f"{scenario}: map: {e}" if isinstance(e, ScenarioError) else None
+    return None
+
+
 def isolate(args):
     """roslaunchless.own_network for the simulated stack: None when it has a namespace of its
     own (or $DLN_NETNS=0), else why not. rviz on a display reached over TCP (DISPLAY=host:N,
@@ -225,6 +240,9 @@ def main(argv=None):
     too_large = size_problem(_yaml_or_none(text), scenario)
     if too_large:
         return fail(too_large)
+    map_trouble = _map_problem(_yaml_or_none(text), scenario, map_dirs)
+    if map_trouble:
+        return fail(map_trouble)
     check = subprocess.run([os.path.join(BIN, "scenario_check")] + [a for d in map_dirs for a in ("--map-dir", d)]
                            + ["--", scenario], capture_output=True, text=True, encoding="utf-8", errors="replace")
     if check.returncode != 0:

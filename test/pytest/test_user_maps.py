@@ -102,6 +102,23 @@ def test_map_search_order(tmp_path, monkeypatch):
         assert os.path.join(d, "nowhere.yaml") in msg
 
 
+def test_a_map_without_a_free_cell_is_one_line_before_anything_starts(tmp_path):
+    maps = tmp_path / "maps"
+    yaml_path = write_map(str(maps), "solid")
+    cv2.imwrite(str(maps / "solid.pgm"), np.zeros((100, 200), dtype=np.uint8))   # all occupied
+    scenario = write_scenario(str(tmp_path / "scen" / "on_solid.yaml"), (4.5, 2.5), map_field="solid")
+    out = tmp_path / "out"
+    for cmd, who in (([*EVALUATE, "--scenario-dir", str(tmp_path / "scen"), "--methods", "navstack",
+                       "--map-dir", str(maps), "--out", str(out)], "evaluate"),
+                     ([*NAVIGATE, "--scenario", scenario, "--method", "navstack", "--map-dir", str(maps),
+                       "--out", str(out)], "navigate")):
+        r, took = run(cmd, timeout=60)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode != 0 and len(lines) == 1, r.stderr
+        assert lines[0].startswith(f"{who}: error: ") and f"{yaml_path}: no free cell" in lines[0], lines[0]
+        assert took < 20 and not (out / "logs").exists()   # nothing started
+
+
 def test_missing_map_one_line_before_any_worker(tmp_path):
     scen = tmp_path / "scen"
     scenario = write_scenario(str(scen / "lost.yaml"), (4.5, 2.5), map_field="nowhere_map")

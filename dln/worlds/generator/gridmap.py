@@ -17,6 +17,9 @@ class GridMap:
     def __init__(self, yaml_path):
         with open(yaml_path) as f:
             meta = yaml.safe_load(f)
+        for key in ("image", "resolution", "origin", "free_thresh"):
+            if not isinstance(meta, dict) or key not in meta:
+                raise ScenarioError("%s: %s: missing (not a map_server map YAML?)" % (yaml_path, key))
         self.name = os.path.splitext(os.path.basename(yaml_path))[0]
         self.yaml_path = yaml_path
         self.res = float(meta["resolution"])
@@ -31,6 +34,9 @@ class GridMap:
         if int(meta.get("negate", 0)):
             p = 1.0 - p
         free = p < float(meta["free_thresh"])
+        if not free.any():   # nothing could start or end anywhere on it
+            raise ScenarioError("%s: no free cell: every pixel of %s is occupied or unknown (free_thresh %g, negate %d)"
+                                % (yaml_path, meta["image"], float(meta["free_thresh"]), int(meta.get("negate", 0))))
         self.image = img
         self._derive(np.flipud(free).copy())        # unknown and occupied are not free
 
