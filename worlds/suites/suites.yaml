@@ -49,8 +49,12 @@ recovery_suites:
 # controllers (costmap, planner and controller parameters, the expert's and the Nav.
 # Stack's settings) are tuned on V7 and nowhere else; learned policies may also use V7's
 # episodes, beside the val splits of E1-E4, to choose a checkpoint. Nothing is trained on
-# V7 and no result is reported on it.
+# V7 and no result is reported on it. V6 has E6's counts on the foyer (its own seeds and
+# random stream): the cluttered condition, where the learned policies stop among
+# obstacles, for studying and choosing on that without looking at E6's test scenarios.
+# Nothing is trained on V6 and no result is reported on it.
 validation_suites:
+  V6: {map: foyer,  obstacles: 8, static_people: 3, moving_people: 3, train: 0, test: 0, val: 50}
   V7: {map: office, obstacles: 8, static_people: 3, moving_people: 3, train: 0, test: 0, val: 50}
 
 # Not in the paper: generated buildings (dln/worlds/buildings, docs/scenarios.md#generated-buildings-suite-b).
