@@ -130,8 +130,8 @@ class StackPlugin:
         """The result with its bag where the client wants it: renamed into place, or its bytes."""
         part = task["bag"]
         try:
-            if not result.get("ok"):
-                return result
+            if not result.get("ok") or ("bag" in result and not result["bag"]):
+                return result   # failed, or an episode without a bag (an external controller that never ticked)
             if not task.get("_return_bag"):
                 os.replace(part, task["_bag"])
                 return result
@@ -347,6 +347,8 @@ class DaskEngine:
     def _receive(self, task, result):
         """A finished episode's bag, on this machine before its row: the returned bytes written
         atomically, or the shared file checked; otherwise a failed result in one line."""
+        if result.get("ok") and "bag" in result and not result["bag"]:
+            return result   # an episode without a bag (an external controller that never ticked)
         result = dict(result, bag=task.get("bag", result.get("bag")))
         data = result.pop("bag_data", None)
         if not result.get("ok"):

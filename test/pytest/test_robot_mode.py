@@ -13,11 +13,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def test_robot_mode_on_a_real_scan(tmp_path):
-    before = ros_processes()
+    tag = str(tmp_path)   # the processes this run starts inherit DLN_RUN_TAG; other runs do not count
     nav = subprocess.Popen([*NAVIGATE, "--robot",
                             "--own-master", "--method", "proposed", "--goal", "14", "9", "--remap",
                             "scan:=/front/scan", "--duration", "30", "--out", str(tmp_path)],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           env=dict(os.environ, DLN_RUN_TAG=tag))
     try:
         first = nav.stdout.readline()
         assert first.startswith("navigate: robot mode on http://127.0.0.1:"), first + nav.stderr.read()
@@ -32,7 +33,7 @@ def test_robot_mode_on_a_real_scan(tmp_path):
         nav.terminate()
         out, err = nav.communicate(timeout=30)
     time.sleep(0.3)
-    assert ros_processes() - before == set(), "navigate --robot left processes behind"
+    assert ros_processes(tag) == set(), "navigate --robot left processes behind"
     assert seen["scans"] >= 80 and seen["cmds"] >= 0.8 * seen["scans"], seen
     assert seen["finite"] and seen["max_v"] <= 0.6 and seen["max_w"] <= 1.2, seen
     assert seen["moving"] > 0, seen  # the policy answers the real scans with motion
