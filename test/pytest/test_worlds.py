@@ -1,5 +1,5 @@
 """Tests of the simulated worlds: maps, suites (paper Table I, the val splits and the
-validation suite V7), the scenario generator, the renderer and the scripts/scenarios
+validation suites V6 and V7), the scenario generator, the renderer and the scripts/scenarios
 command line.
 
     source scripts/env && /usr/bin/python3 -m pytest test/pytest/test_worlds.py
@@ -37,6 +37,7 @@ TABLE_I = {  # suite: (map, G, SP, MP, train, test)
 }
 VAL = {"E1": 20, "E2": 20, "E3": 20, "E4": 20, "E5": 0, "E6": 0, "E7": 0}   # val split of Table I's suites
 VALIDATION = {  # validation-only suites: (map, G, SP, MP, train, test, val)
+    "V6": ("foyer", 8, 3, 3, 0, 0, 50),
     "V7": ("office", 8, 3, 3, 0, 0, 50),
 }
 COUNTS = {**{k: v[:4] for k, v in TABLE_I.items()}, **{k: v[:4] for k, v in VALIDATION.items()}}
@@ -193,7 +194,7 @@ def test_suite_counts_match_table_1():
 
 
 def test_validation_suites():
-    """V7: E7's counts on the office map, a val split only; not in Table I."""
+    """V6: E6's counts on the foyer, V7: E7's on the office map; a val split only; not in Table I."""
     v = gen.validation_suites()
     assert list(v) == list(VALIDATION) and not set(v) & set(gen.suites())
     for name, (m, g, sp, mp, tr, te, va) in VALIDATION.items():
@@ -202,10 +203,29 @@ def test_validation_suites():
                 info["train"], info["test"], info["val"]) == (m, g, sp, mp, tr, te, va), name
         assert gen.suite_seeds(name, "val") == list(range(200000, 200000 + va))
         assert gen.suite_seeds(name, "train") == [] and gen.suite_seeds(name, "test") == []
-    assert m not in {t[0] for t in TABLE_I.values()}       # a map nothing is trained or tested on
+    # V7's map is one that nothing is trained or tested on
+    assert gen.suite_info("V7")["map"] not in {t[0] for t in TABLE_I.values()}
     assert gen.scenario_name("V7", "val", 3) == "V7_val_00003"
     with pytest.raises(KeyError, match="unknown split"):
         gen.suite_seeds("E4", "validation")
+
+
+def test_v6_is_e6_on_validation_seeds_and_deterministic():
+    """V6 has E6's counts and map; its val scenarios are the same bytes every time and none is
+    an E6 test scenario."""
+    v6, e6 = gen.suite_info("V6"), gen.suite_info("E6")
+    keys = ("map", "obstacles", "static_people", "moving_people")
+    assert [v6[k] for k in keys] == [e6[k] for k in keys] and (v6["train"], v6["test"], v6["val"]) == (0, 0, 50)
+    for seed in gen.suite_seeds("V6", "val")[:2]:
+        a = gen.scenario_yaml(gen.generate("V6", seed, name="V6_val"))
+        gen.generate("E6", 100000)          # unrelated work in between changes nothing
+        assert gen.scenario_yaml(gen.generate("V6", seed, name="V6_val")) == a
+        scn = yaml.safe_load(a)
+        assert len(scn["obstacles"]) == 8
+        assert sum(bool(p.get("static")) for p in scn["people"]) == 3
+        assert sum(not p.get("static") for p in scn["people"]) == 3
+    test_starts = {tuple(s["start"]) for s in gen.generate_suite("E6", "test", limit=5)}
+    assert not test_starts & {tuple(s["start"]) for s in gen.generate_suite("V6", "val", limit=5)}
 
 
 @pytest.mark.parametrize("suite", ALL_SUITES)
