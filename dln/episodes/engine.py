@@ -16,10 +16,20 @@ an exception or Ctrl-C. EngineError: a run that cannot go on, in one line.
 - pool: PoolEngine, args.workers episode worker processes of this machine (pool.run_tasks).
 """
 import contextlib
+import signal
 import sys
 
 from dln.episodes import pool
 from dln.episodes.tasks import EngineError
+
+
+def interruptible():
+    """SIGINT raises KeyboardInterrupt in this process even when it started with SIGINT
+    ignored (a shell's background job does that, and Python then keeps it ignored), so that
+    Ctrl-C and `kill -INT` end a run the same way wherever it was started: finished episodes
+    kept, every process reaped, exit status 130. Call it first in a tool's main."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 class PoolEngine:

@@ -683,6 +683,7 @@ def err(line):
 
 
 def main(argv=None):
+    E.interruptible()
     args = parse_args(argv)
     problem = check_args(args)
     if problem:

@@ -291,6 +291,7 @@ def run_queue(args, out, queue, index_path, attempts, stop):
 
 
 def main(argv=None):
+    E.interruptible()
     args = parse_args(argv)
     problem = check_args(args)
     if problem:

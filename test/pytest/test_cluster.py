@@ -312,11 +312,10 @@ def test_an_unreachable_scheduler_is_one_line(scenarios, tmp_path):
 
 def test_ctrl_c_keeps_finished_episodes_and_a_rerun_completes_the_rest(scenarios, local_run, tmp_path):
     """SIGINT to the client's process group (as a terminal's Ctrl-C: its LocalCluster's
-    processes get it too) after the first episode. One worker: the other three episodes take
-    6-9 s of wall time, so a loaded machine that is slow to run this test's own loop does not
-    see the run end before the signal."""
+    processes get it too) after the first episode; also when this test runs as a background
+    job, whose processes start with SIGINT ignored (engine.interruptible)."""
     out, tag = tmp_path / "out", f"{tmp_path}-sigint"
-    run = evaluate(scenarios, out, tag, "--workers", "1", popen=True)
+    run = evaluate(scenarios, out, tag, "--workers", "2", popen=True)
     try:
         wait_rows(out, run, 1)
         os.killpg(run.pid, signal.SIGINT)
