@@ -28,6 +28,19 @@ def name_values(flag, items):
     return dict(name_value(flag, item) for item in items)
 
 
+def options_problem(args, *flags):
+    """Parses each repeated NAME=VALUE option of `flags` ("--planner-param": args.planner_param
+    into args.planner_params) and checks the engine's options; the first problem in one line,
+    or None."""
+    try:
+        for flag in flags:
+            attr = flag.lstrip("-").replace("-", "_")
+            setattr(args, attr + "s", name_values(flag, getattr(args, attr)))
+    except OptionError as e:
+        return str(e)
+    return engine_problem(args)
+
+
 def as_argv(flag, params):
     """The argv that gives `params` ({NAME: VALUE}) to a tool as repeated `flag NAME=VALUE`."""
     return [a for name, value in params.items() for a in (flag, f"{name}={value}")]

@@ -542,14 +542,9 @@ def check_args(args):
     problem = external_controller.arguments_problem(args, args.method_list)
     if problem:
         return problem
-    try:
-        args.planner_params = O.name_values("--planner-param", args.planner_param)
-        args.navstack_params = O.name_values("--navstack-param", args.navstack_param)
-    except O.OptionError as e:
-        return str(e)
-    engine_problem = O.engine_problem(args)
-    if engine_problem:
-        return engine_problem
+    problem = O.options_problem(args, "--planner-param", "--navstack-param")
+    if problem:
+        return problem
     if args.rerun < 0:
         return f"--rerun {args.rerun}: expected N >= 0"
     if args.scenario_dir and not os.path.isdir(args.scenario_dir):

@@ -121,12 +121,7 @@ def check_args(args):
     """The first problem with the arguments, in one line, or None; sets args.navstack_params,
     args.dagger_params (with --beta), args.model_dir and args.method_name (the index's method:
     dagger-POLICY for --method dagger)."""
-    try:
-        args.navstack_params = O.name_values("--navstack-param", args.navstack_param)
-        args.dagger_params = O.name_values("--dagger-param", args.dagger_param)
-    except O.OptionError as e:
-        return str(e)
-    problem = O.engine_problem(args)
+    problem = O.options_problem(args, "--navstack-param", "--dagger-param")
     if problem:
         return problem
     if args.method != "dagger" and (args.models or args.beta is not None or args.dagger_param):
